@@ -1,0 +1,1 @@
+"""Joint-space control laws."""

@@ -1,0 +1,113 @@
+"""The roboctl error tree.
+
+Every error roboctl raises on purpose derives from :class:`RoboctlError`. Errors about bad
+arguments also derive from the matching builtin (``ValueError``, ``FileNotFoundError``), so
+callers that catch the builtin keep working. Messages say what was wrong and how to fix it.
+"""
+
+from __future__ import annotations
+
+from collections.abc import Iterable
+
+import numpy as np
+from numpy.typing import NDArray
+
+
+class RoboctlError(Exception):
+    """Root of every error raised by roboctl."""
+
+
+class UnknownName(RoboctlError, KeyError):
+    """A name (robot, controller, frame, ...) that is not registered.
+
+    Attributes:
+        kind: What was being looked up ("robot", "frame", ...).
+        name: The name that was asked for.
+        known: The names that would have been accepted.
+    """
+
+    def __init__(self, kind: str, name: str, known: Iterable[str]) -> None:
+        self.kind = kind
+        self.name = name
+        self.known = tuple(sorted(known))
+        super().__init__(f"unknown {kind} {name!r}; known: {', '.join(self.known)}")
+
+    def __str__(self) -> str:
+        # KeyError.__str__ would quote the whole message; keep it readable.
+        return str(self.args[0])
+
+
+class RobotDescriptionError(RoboctlError, ValueError):
+    """A robot description file that is missing, unreadable or malformed."""
+
+
+class DimensionMismatch(RoboctlError, ValueError):
+    """An array whose shape does not match the robot (e.g. a 6-vector for a 7-DOF arm).
+
+    Attributes:
+        name: The argument's name (``q``, ``v``, ``tau``, ...).
+        expected: The shape that was required.
+        actual: The shape that was given.
+    """
+
+    def __init__(self, name: str, expected: tuple[int, ...], actual: tuple[int, ...]) -> None:
+        self.name = name
+        self.expected = expected
+        self.actual = actual
+        super().__init__(
+            f"{name} has shape {actual}, expected {expected}; "
+            f"pass one value per joint of the robot ({expected[0] if expected else 0} joints)"
+        )
+
+
+class NonFiniteValue(RoboctlError, ValueError):
+    """A NaN or infinite value where only finite numbers are allowed (never sent to a plant).
+
+    Attributes:
+        name: The argument's name.
+        indices: Indices of the offending entries.
+    """
+
+    def __init__(self, name: str, value: NDArray[np.float64]) -> None:
+        self.name = name
+        self.indices = tuple(int(i) for i in np.flatnonzero(~np.isfinite(value)))
+        super().__init__(
+            f"{name} has non-finite entries at indices {list(self.indices)}: "
+            f"{np.asarray(value).tolist()}; check the controller or input that produced it"
+        )
+
+
+class InvalidGains(RoboctlError, ValueError):
+    """Controller gains that are non-finite, of the wrong sign, or of the wrong shape.
+
+    Attributes:
+        field: Name of the offending gain field.
+    """
+
+    def __init__(self, field: str, reason: str) -> None:
+        self.field = field
+        super().__init__(f"invalid gain {field!r}: {reason}")
+
+
+class SimulationDiverged(RoboctlError):
+    """The simulated plant produced a non-finite or unstable state.
+
+    Raised instead of silently resetting the simulation.
+
+    Attributes:
+        t: Simulation time [s] at which divergence was detected.
+        q: Last joint positions [rad] before divergence.
+        v: Last joint velocities [rad/s] before divergence.
+    """
+
+    def __init__(
+        self, reason: str, t: float, q: NDArray[np.float64], v: NDArray[np.float64]
+    ) -> None:
+        self.t = t
+        self.q = np.array(q, dtype=float)
+        self.v = np.array(v, dtype=float)
+        with np.printoptions(precision=4, suppress=True):
+            super().__init__(
+                f"simulation diverged at t={t:.6f} s ({reason}); last state q={self.q} rad, "
+                f"v={self.v} rad/s; lower the gains, the control period or the plant timestep"
+            )

@@ -1,0 +1,110 @@
+"""The default joint-space run behind ``roboctl run`` and ``roboctl demo``."""
+
+from __future__ import annotations
+
+import enum
+from dataclasses import dataclass, field
+from pathlib import Path
+
+import numpy as np
+
+from roboctl.controllers.registry import build_controller
+from roboctl.models.builtin import robot_description
+from roboctl.models.robot_model import RobotModel
+from roboctl.plants.mujoco_plant import MujocoPlant
+from roboctl.plants.plant import Plant
+from roboctl.plants.rigid_body_plant import RigidBodyPlant
+from roboctl.plants.sensors import JointSensors
+from roboctl.runtime.run_log import RunLog
+from roboctl.runtime.simulate import simulate
+from roboctl.trajectories.quintic import QuinticTrajectory
+
+#: Size of the default move on every joint [rad].
+DEFAULT_MOVE = 0.25
+#: Distance kept from the joint limits by the default move [rad].
+LIMIT_MARGIN = 0.1
+
+
+class PlantKind(enum.Enum):
+    """Which plant a run uses."""
+
+    MUJOCO = "mujoco"
+    RIGID_BODY = "rigid"
+
+
+@dataclass(frozen=True, kw_only=True)
+class JointMotionRun:
+    """A joint-space move from the robot's home pose and back to rest, on one plant.
+
+    The reference is a rest-to-rest quintic from ``home`` to ``home ± DEFAULT_MOVE`` (signs
+    alternating joint by joint, kept ``LIMIT_MARGIN`` inside the limits) during the first half
+    of ``duration``, then a hold: the run shows both tracking and regulation.
+
+    Attributes:
+        robot: Built-in robot name or MJCF/URDF path.
+        controller: Registered controller name.
+        duration: Simulated time [s].
+        plant: Which plant simulates the robot.
+        control_period: Controller period [s].
+        plant_timestep: Plant integration step [s].
+        friction: Simulate the robot's published friction (if any) on the plant.
+        sensors: Joint sensor model of the plant.
+    """
+
+    robot: str = "panda"
+    controller: str = "pd_gravity"
+    duration: float = 5.0
+    plant: PlantKind = PlantKind.MUJOCO
+    control_period: float = 1e-3
+    plant_timestep: float = 1e-3
+    friction: bool = True
+    sensors: JointSensors = field(default_factory=JointSensors)
+
+    def target(self, model: RobotModel) -> np.ndarray:
+        """The pose [rad] the move goes to."""
+        signs = np.where(np.arange(model.dof) % 2 == 0, 1.0, -1.0)
+        lo = model.limits.position_min + LIMIT_MARGIN
+        hi = model.limits.position_max - LIMIT_MARGIN
+        return np.clip(model.home + signs * DEFAULT_MOVE, lo, hi)
+
+    def run(self, *, log_path: str | Path | None = None) -> RunLog:
+        """Build everything, run, optionally save the log, and return it."""
+        description = robot_description(self.robot)
+        model = description.build_model()
+        controller = build_controller(self.controller, model)
+        plant: Plant
+        friction = description.friction if self.friction else None
+        if self.plant is PlantKind.MUJOCO:
+            plant = MujocoPlant(
+                description, timestep=self.plant_timestep, friction=friction, sensors=self.sensors
+            )
+        else:
+            plant = RigidBodyPlant(
+                model, timestep=self.plant_timestep, friction=friction, sensors=self.sensors
+            )
+        if not (np.isfinite(self.duration) and self.duration > 0):
+            raise ValueError(f"duration must be a positive number of seconds, got {self.duration}")
+        reference = QuinticTrajectory(model.home, self.target(model), duration=self.duration / 2)
+        log = simulate(
+            plant,
+            controller,
+            reference,
+            duration=self.duration,
+            control_period=self.control_period,
+            metadata={"robot": model.name, "controller_name": self.controller},
+        )
+        if log_path is not None:
+            log.save(log_path)
+        return log
+
+
+def demo_run() -> JointMotionRun:
+    """The demo: PD + gravity on the Panda, MuJoCo plant with Gaz friction, 20-bit encoders
+    and 1 mrad/s velocity noise."""
+    return JointMotionRun(
+        robot="panda",
+        controller="pd_gravity",
+        duration=5.0,
+        friction=True,
+        sensors=JointSensors.from_counts(2**20, velocity_noise_std=1e-3, seed=0),
+    )

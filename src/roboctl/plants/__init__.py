@@ -1,0 +1,15 @@
+"""Plants: the robot as it really is (MuJoCo) or as the exact rigid-body model says."""
+
+from roboctl.plants.mujoco_plant import MujocoIntegrator, MujocoPlant
+from roboctl.plants.plant import Plant
+from roboctl.plants.rigid_body_plant import RigidBodyIntegrator, RigidBodyPlant
+from roboctl.plants.sensors import JointSensors
+
+__all__ = [
+    "JointSensors",
+    "MujocoIntegrator",
+    "MujocoPlant",
+    "Plant",
+    "RigidBodyIntegrator",
+    "RigidBodyPlant",
+]

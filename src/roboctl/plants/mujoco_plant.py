@@ -1,0 +1,206 @@
+"""MujocoPlant: the robot simulated by MuJoCo, driven by joint torques."""
+
+from __future__ import annotations
+
+import enum
+
+import mujoco
+import numpy as np
+
+from roboctl._validation import ArrayLike, as_vector
+from roboctl.errors import RobotDescriptionError, SimulationDiverged
+from roboctl.models.description import RobotDescription
+from roboctl.models.friction import JointFriction, ViscousCoulombFriction
+from roboctl.plants.plant import MAX_PLAUSIBLE_SPEED
+from roboctl.plants.sensors import JointSensors
+from roboctl.types import FloatArray, RobotState, SensorReading
+
+
+class MujocoIntegrator(enum.Enum):
+    """MuJoCo's integrators (``mjtIntegrator``)."""
+
+    EULER = mujoco.mjtIntegrator.mjINT_EULER
+    RK4 = mujoco.mjtIntegrator.mjINT_RK4
+    IMPLICIT = mujoco.mjtIntegrator.mjINT_IMPLICIT
+    IMPLICITFAST = mujoco.mjtIntegrator.mjINT_IMPLICITFAST
+
+
+class MujocoPlant:
+    """A MuJoCo simulation of the robot in a description file, actuated by joint torques.
+
+    Torques go straight to the joints (``qfrc_applied``); any actuators in the file are
+    disabled, so no position servo hides in the loop. Commands are clipped to the robot's
+    torque limits, and the clipped torque is reported in each reading.
+
+    Friction: a :class:`ViscousCoulombFriction` is handed to MuJoCo's joint damping (implicit
+    in the ``IMPLICIT*`` integrators) and frictionloss (a proper stick-slip constraint); any
+    other law (e.g. Gaz's sigmoid for the Panda) is applied as ``-τ_f(q̇)`` at every plant step.
+
+    Args:
+        description: The robot (the same description the controller's model is built from).
+        timestep: Plant integration step [s].
+        friction: Friction law of the simulated joints; ``None`` for frictionless joints.
+        sensors: Joint sensor model (ideal by default).
+        integrator: MuJoCo integrator; the file's choice when ``None``.
+        apply_torque_limits: Clip torques to ``description.limits.torque_max``.
+    """
+
+    def __init__(
+        self,
+        description: RobotDescription,
+        *,
+        timestep: float = 1e-3,
+        friction: JointFriction | None = None,
+        sensors: JointSensors | None = None,
+        integrator: MujocoIntegrator | None = None,
+        apply_torque_limits: bool = True,
+    ) -> None:
+        if not (np.isfinite(timestep) and timestep > 0):
+            raise ValueError(f"timestep must be a positive number of seconds, got {timestep}")
+        self._model = _load_mujoco(description)
+        m = self._model
+        if m.nq != m.nv or m.nv == 0:
+            raise RobotDescriptionError(
+                f"{description.name!r}: MuJoCo sees nq={m.nq}, nv={m.nv}; roboctl plants are "
+                "fixed-base arms with hinge or slide joints"
+            )
+        m.opt.timestep = timestep
+        if integrator is not None:
+            m.opt.integrator = integrator.value
+        # Direct torque actuation: actuators in the file (often position servos) are off.
+        m.opt.disableflags |= mujoco.mjtDisableBit.mjDSBL_ACTUATION
+        self._data = mujoco.MjData(m)
+        self._dof = int(m.nv)
+        self.name = description.name
+        limits = description.limits
+        if limits is not None and limits.dof != self._dof:
+            raise RobotDescriptionError(
+                f"{description.name!r}: limits are for {limits.dof} joints, MuJoCo sees {m.nv}"
+            )
+        torque_max = np.full(self._dof, np.inf) if limits is None else limits.torque_max
+        self.torque_max: FloatArray = (
+            torque_max if apply_torque_limits else np.full(self._dof, np.inf)
+        )
+        self._explicit_friction: JointFriction | None = None
+        if friction is not None:
+            if friction.dof != self._dof:
+                raise ValueError(
+                    f"friction law is for {friction.dof} joints, the robot has {self._dof}"
+                )
+            if isinstance(friction, ViscousCoulombFriction):
+                m.dof_damping[:] = friction.viscous
+                m.dof_frictionloss[:] = friction.coulomb
+            else:
+                self._explicit_friction = friction
+        self.sensors = sensors or JointSensors()
+        self._ideal_sensors = self.sensors.is_ideal
+        self._rng = self.sensors.generator()
+        self._tau_applied = np.zeros(self._dof)
+        # Views into MjData (they stay valid across mj_resetData); attribute lookups through
+        # the bindings cost more than the arithmetic on a 7-vector.
+        d = self._data
+        self._qpos, self._qvel, self._qfrc_applied = d.qpos, d.qvel, d.qfrc_applied
+        self._bad_qacc = d.warning[mujoco.mjtWarning.mjWARN_BADQACC]
+        self._q = self._qpos.copy()
+        self._v = self._qvel.copy()
+
+    # ------------------------------------------------------------------------- protocol
+
+    @property
+    def dof(self) -> int:
+        """Number of joints."""
+        return self._dof
+
+    @property
+    def timestep(self) -> float:
+        """Integration step [s]."""
+        return float(self._model.opt.timestep)
+
+    @property
+    def time(self) -> float:
+        """Simulated time [s]."""
+        return float(self._data.time)
+
+    def reset(self, q: ArrayLike, v: ArrayLike | None = None) -> SensorReading:
+        """Reset to ``(q [rad], v [rad/s])`` at time 0 and re-seed the sensor noise."""
+        q = as_vector("q", q, self._dof)
+        v = np.zeros(self._dof) if v is None else as_vector("v", v, self._dof)
+        mujoco.mj_resetData(self._model, self._data)
+        self._data.qpos[:] = q
+        self._data.qvel[:] = v
+        mujoco.mj_forward(self._model, self._data)
+        self._rng = self.sensors.generator()
+        self._tau_applied = np.zeros(self._dof)
+        return self._read()
+
+    def step(self, tau: ArrayLike, substeps: int = 1) -> SensorReading:
+        """Hold joint torques ``tau`` [N·m] (clipped to the limits) for ``substeps`` steps."""
+        tau = as_vector("tau", tau, self._dof)
+        # np.minimum/maximum: np.clip is several times slower on short vectors.
+        tau = np.minimum(np.maximum(tau, -self.torque_max), self.torque_max)
+        m, d, qvel = self._model, self._data, self._qvel
+        warnings_before = self._bad_qacc.number
+        if self._explicit_friction is None:
+            self._qfrc_applied[:] = tau
+            mujoco.mj_step(m, d, substeps)
+        else:
+            for _ in range(substeps):
+                self._qfrc_applied[:] = tau - self._explicit_friction.torque(qvel)
+                mujoco.mj_step(m, d)
+        self._tau_applied = tau
+        if self._bad_qacc.number != warnings_before:
+            # MuJoCo has already reset the data; report the state before the failed step.
+            raise SimulationDiverged("MuJoCo bad qacc", d.time, self._q, self._v)
+        # One comparison catches NaN too (NaN < x is False).
+        if not np.abs(qvel).max() < MAX_PLAUSIBLE_SPEED:
+            raise SimulationDiverged("non-finite or runaway velocity", d.time, d.qpos, qvel)
+        return self._read()
+
+    def ground_truth(self) -> RobotState:
+        """Exact simulated state (tests and metrics only)."""
+        return RobotState(t=float(self._data.time), q=self._q, v=self._v)
+
+    # ----------------------------------------------------------------- for cross-checks
+
+    def mass_matrix(self) -> FloatArray:
+        """MuJoCo's joint-space inertia at the current state [kg·m²], armature included."""
+        M = np.zeros((self._dof, self._dof))
+        mujoco.mj_fullM(self._model, self._data, M)
+        return M
+
+    def bias_forces(self) -> FloatArray:
+        """MuJoCo's ``C(q, v) v + g(q)`` at the current state [N·m]."""
+        return np.array(self._data.qfrc_bias)
+
+    def set_state(self, q: ArrayLike, v: ArrayLike) -> None:
+        """Set ``(q, v)`` without advancing time and recompute derived quantities."""
+        self._data.qpos[:] = as_vector("q", q, self._dof)
+        self._data.qvel[:] = as_vector("v", v, self._dof)
+        mujoco.mj_forward(self._model, self._data)
+        self._q, self._v = self._data.qpos.copy(), self._data.qvel.copy()
+
+    # -------------------------------------------------------------------------- internals
+
+    def _read(self) -> SensorReading:
+        # Fresh copies each step; the arrays handed out are never written to afterwards.
+        d = self._data
+        self._q, self._v = self._qpos.copy(), self._qvel.copy()
+        if self._ideal_sensors:
+            q, v = self._q, self._v
+        else:
+            q, v = self.sensors.measure(self._q, self._v, self._rng)
+        return SensorReading(t=float(d.time), q=q, v=v, tau_applied=self._tau_applied)
+
+    def __repr__(self) -> str:
+        return f"MujocoPlant({self.name!r}, dof={self._dof}, timestep={self.timestep})"
+
+
+def _load_mujoco(description: RobotDescription) -> mujoco.MjModel:
+    # Parse with Pinocchio first: it gives the same one-line errors for both engines.
+    description.pinocchio_model()
+    try:
+        return mujoco.MjModel.from_xml_path(str(description.path))
+    except ValueError as e:
+        raise RobotDescriptionError(
+            f"MuJoCo cannot load {str(description.path)!r}: {str(e).strip().splitlines()[0]}"
+        ) from e

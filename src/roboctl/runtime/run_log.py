@@ -1,0 +1,114 @@
+"""RunLog: the time series of one closed-loop run, saved to and loaded from ``.npz``."""
+
+from __future__ import annotations
+
+import json
+from dataclasses import dataclass, field, fields
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+
+from roboctl.errors import RoboctlError
+from roboctl.types import FloatArray
+
+_SERIES = (
+    "t",
+    "q",
+    "v",
+    "q_measured",
+    "v_measured",
+    "q_ref",
+    "v_ref",
+    "a_ref",
+    "tau",
+    "tau_applied",
+    "compute_time",
+)
+
+
+@dataclass(frozen=True)
+class RunLog:
+    """One sample per control tick, taken when the controller ran.
+
+    Attributes:
+        t: Tick times [s], (N,).
+        q: True joint positions [rad], (N, n).
+        v: True joint velocities [rad/s], (N, n).
+        q_measured: Joint positions the controller saw [rad], (N, n).
+        v_measured: Joint velocities the controller saw [rad/s], (N, n).
+        q_ref: Reference positions [rad], (N, n).
+        v_ref: Reference velocities [rad/s], (N, n).
+        a_ref: Reference accelerations [rad/s²], (N, n).
+        tau: Commanded torques [N·m], (N, n).
+        tau_applied: Torques the plant applied after its limits [N·m], (N, n).
+        compute_time: Wall time of each ``Controller.compute`` call [s], (N,).
+        metadata: Run settings (robot, controller, periods, wall time, ...), JSON-serialisable.
+    """
+
+    t: FloatArray
+    q: FloatArray
+    v: FloatArray
+    q_measured: FloatArray
+    v_measured: FloatArray
+    q_ref: FloatArray
+    v_ref: FloatArray
+    a_ref: FloatArray
+    tau: FloatArray
+    tau_applied: FloatArray
+    compute_time: FloatArray
+    metadata: dict[str, Any] = field(default_factory=dict)
+
+    @property
+    def steps(self) -> int:
+        """Number of control ticks."""
+        return int(self.t.size)
+
+    @property
+    def joint_error(self) -> FloatArray:
+        """Tracking error ``q_ref − q`` [rad], (N, n), on the true state."""
+        result: FloatArray = self.q_ref - self.q
+        return result
+
+    def save(self, path: str | Path) -> Path:
+        """Write the log as a compressed ``.npz`` file; returns the path written."""
+        path = Path(path)
+        if path.suffix != ".npz":
+            path = path.with_suffix(path.suffix + ".npz")
+        arrays = {name: getattr(self, name) for name in _SERIES}
+        np.savez_compressed(path, metadata=np.array(json.dumps(self.metadata)), **arrays)
+        return path
+
+    @classmethod
+    def load(cls, path: str | Path) -> RunLog:
+        """Read a log written by :meth:`save`.
+
+        Raises:
+            RoboctlError: If the file is missing or is not a roboctl run log.
+        """
+        path = Path(path)
+        if not path.is_file():
+            raise RoboctlError(f"run log {str(path)!r} does not exist")
+        try:
+            with np.load(path, allow_pickle=False) as archive:
+                missing = [name for name in (*_SERIES, "metadata") if name not in archive]
+                if missing:
+                    raise RoboctlError(
+                        f"{str(path)!r} is not a roboctl run log: it lacks {', '.join(missing)}"
+                    )
+                arrays = {name: np.array(archive[name]) for name in _SERIES}
+                metadata = json.loads(str(archive["metadata"]))
+        except (OSError, ValueError) as e:
+            raise RoboctlError(f"cannot read run log {str(path)!r}: {e}") from e
+        return cls(**arrays, metadata=metadata)
+
+    def __eq__(self, other: object) -> bool:
+        if not isinstance(other, RunLog):
+            return NotImplemented
+        return self.metadata == other.metadata and all(
+            np.array_equal(getattr(self, f.name), getattr(other, f.name))
+            for f in fields(self)
+            if f.name != "metadata"
+        )
+
+    __hash__ = None  # type: ignore[assignment]

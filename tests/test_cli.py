@@ -1,0 +1,131 @@
+"""The roboctl command line, run in-process and as the installed console script."""
+
+from __future__ import annotations
+
+import json
+import subprocess
+import sys
+from pathlib import Path
+
+import pytest
+
+from roboctl.cli import main
+
+URDF = """<?xml version="1.0"?>
+<robot name="two_link">
+  <link name="base"/>
+  <link name="upper">
+    <inertial><origin xyz="0.25 0 0"/><mass value="1.0"/>
+      <inertia ixx="0.001" ixy="0" ixz="0" iyy="0.02" iyz="0" izz="0.02"/></inertial>
+  </link>
+  <link name="lower">
+    <inertial><origin xyz="0.2 0 0"/><mass value="0.5"/>
+      <inertia ixx="0.001" ixy="0" ixz="0" iyy="0.01" iyz="0" izz="0.01"/></inertial>
+  </link>
+  <joint name="shoulder" type="revolute">
+    <parent link="base"/><child link="upper"/><axis xyz="0 1 0"/>
+    <limit lower="-3" upper="3" effort="50" velocity="5"/>
+  </joint>
+  <joint name="elbow" type="revolute">
+    <parent link="upper"/><child link="lower"/><origin xyz="0.5 0 0"/><axis xyz="0 1 0"/>
+    <limit lower="-3" upper="3" effort="20" velocity="5"/>
+  </joint>
+</robot>
+"""
+
+RUN_KEYS = {
+    "rms_joint_error_rad",
+    "max_joint_error_rad",
+    "max_abs_torque_nm",
+    "compute_us_p50",
+    "compute_us_p99",
+    "realtime_factor",
+    "steps",
+}
+
+
+def test_robots_json_lists_every_built_in(capsys):
+    assert main(["robots", "--json"]) == 0
+    rows = json.loads(capsys.readouterr().out)
+    assert {row["name"]: row["dof"] for row in rows} == {
+        "planar2": 2,
+        "panda": 7,
+        "ur5": 6,
+        "iiwa14": 7,
+    }
+    assert all(row["source"] for row in rows)
+
+
+def test_robots_table(capsys):
+    assert main(["robots"]) == 0
+    out = capsys.readouterr().out
+    assert "panda" in out
+    assert "Gaz" in out
+
+
+@pytest.mark.parametrize("robot", ["panda", "ur5", "iiwa14", "planar2"])
+def test_run_json_reports_the_metrics(capsys, robot):
+    assert main(["run", "--robot", robot, "--controller", "pd_gravity", "--duration", "2",
+                 "--json"]) == 0  # fmt: skip
+    result = json.loads(capsys.readouterr().out)
+    assert result.keys() >= RUN_KEYS
+    assert result["steps"] == 2000
+    assert 0 < result["rms_joint_error_rad"] <= result["max_joint_error_rad"]
+    # The move ends at 1 s; after a further second of hold, PD + exact gravity compensation
+    # (ω = 20 rad/s, critically damped: e^{-20 t}(1 + 20 t) ≈ 4e-8) has settled.
+    assert result["final_joint_error_rad"] < 1e-3
+    assert result["compute_us_p50"] <= result["compute_us_p99"]
+
+
+def test_run_takes_a_urdf_path_and_saves_the_log(tmp_path, capsys):
+    path = tmp_path / "two_link.urdf"
+    path.write_text(URDF)
+    log = tmp_path / "run.npz"
+    assert main(["run", "--robot", str(path), "--duration", "0.5", "--json",
+                 "--log", str(log)]) == 0  # fmt: skip
+    result = json.loads(capsys.readouterr().out)
+    assert result["steps"] == 500
+    assert log.is_file()
+
+
+def test_run_takes_an_mjcf_path(capsys):
+    from roboctl.models import robot_description
+
+    path = robot_description("planar2").path
+    assert main(["run", "--robot", str(path), "--duration", "0.2", "--json"]) == 0
+    assert json.loads(capsys.readouterr().out)["steps"] == 200
+
+
+def test_run_table_shows_units(capsys):
+    assert main(["run", "--robot", "planar2", "--duration", "0.2"]) == 0
+    out = capsys.readouterr().out
+    assert "[rad]" in out
+    assert "real-time factor" in out
+
+
+@pytest.mark.parametrize(
+    ("args", "message"),
+    [
+        (["run", "--robot", "pnda"], "unknown robot 'pnda'; known: iiwa14, panda, planar2, ur5"),
+        (["run", "--controller", "pid"], "unknown controller 'pid'; known: pd_gravity"),
+        (["run", "--robot", "/no/such/arm.urdf"], "does not exist"),
+        (["run", "--duration", "-1"], "duration must be a positive"),
+        (["run", "--control-period", "0.0015"], "not an integer multiple"),
+    ],
+)
+def test_bad_input_is_one_line_on_stderr(capsys, args, message):
+    assert main(args) == 2
+    captured = capsys.readouterr()
+    assert captured.out == ""
+    lines = captured.err.strip().splitlines()
+    assert len(lines) == 1
+    assert lines[0].startswith("roboctl: error: ")
+    assert message in lines[0]
+
+
+def test_the_console_script_is_installed():
+    # pip puts console scripts next to the interpreter it installed into.
+    exe = Path(sys.executable).with_name("roboctl")
+    assert exe.is_file(), f"no roboctl script at {exe}; install the package with pip first"
+    out = subprocess.run([exe, "robots", "--json"], capture_output=True, text=True, check=True)
+    assert len(json.loads(out.stdout)) == 4
