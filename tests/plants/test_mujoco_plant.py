@@ -137,7 +137,8 @@ def test_wrong_length_torque_is_a_dimension_mismatch():
         plant.step(np.zeros(7))
 
 
-def test_mujoco_bad_acceleration_raises_instead_of_resetting():
+def test_mujoco_bad_acceleration_raises_instead_of_resetting(tmp_path, monkeypatch):
+    monkeypatch.chdir(tmp_path)  # MuJoCo writes its warning to ./MUJOCO_LOG.TXT
     description = robot_description("planar2")
     plant = MujocoPlant(description, apply_torque_limits=False)
     plant.reset(np.array([0.1, 0.2]))
