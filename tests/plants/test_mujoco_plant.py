@@ -7,7 +7,7 @@ import numpy as np
 import pytest
 
 from roboctl.errors import DimensionMismatch, NonFiniteValue, SimulationDiverged
-from roboctl.models import ViscousCoulombFriction, robot_description
+from roboctl.models import Payload, ViscousCoulombFriction, robot_description
 from roboctl.models.builtin import PANDA_FRICTION
 from roboctl.plants import JointSensors, MujocoIntegrator, MujocoPlant, RigidBodyPlant
 
@@ -157,3 +157,26 @@ def test_control_timestep_is_configurable():
     assert plant.time == pytest.approx(2e-3)
     with pytest.raises(ValueError, match="timestep"):
         MujocoPlant(robot_description("planar2"), timestep=0.0)
+
+
+@pytest.mark.parametrize("robot", ["panda", "ur5", "iiwa14"])
+def test_plant_side_model_error_matches_the_perturbed_model(robot, rng):
+    # The plant's payload and mass scaling must be exactly what RobotModel.perturbed describes:
+    # the two engines then agree on the perturbed M and h as they do on the nominal ones.
+    description = robot_description(robot)
+    model = description.build_model()
+    payload = Payload(
+        mass=2.0, com=np.array([0.01, -0.02, 0.05]), inertia=np.diag([1e-3, 2e-3, 3e-3])
+    )
+    plant = MujocoPlant(description, mass_scale=1.3, payload=payload)
+    truth = model.perturbed(mass_scale=1.3, inertia_scale=1.3, payload=payload)
+    for _ in range(20):
+        q = model.home + rng.uniform(-0.5, 0.5, model.dof)
+        v = rng.uniform(-1, 1, model.dof)
+        plant.set_state(q, v)
+        M = truth.mass_matrix(q)
+        h = truth.nonlinear_effects(q, v)
+        assert np.abs(plant.mass_matrix() - M).max() < 1e-8 * np.abs(M).max()
+        assert np.abs(plant.bias_forces() - h).max() < 1e-8 * np.abs(h).max()
+    # And the nominal controller model is now wrong by the payload's weight.
+    assert np.abs(model.gravity(model.home) - truth.gravity(model.home)).max() > 1.0

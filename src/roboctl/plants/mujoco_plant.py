@@ -6,11 +6,13 @@ import enum
 
 import mujoco
 import numpy as np
+import pinocchio as pin
 
 from roboctl._validation import ArrayLike, as_vector
 from roboctl.errors import RobotDescriptionError, SimulationDiverged
 from roboctl.models.description import RobotDescription
 from roboctl.models.friction import JointFriction, ViscousCoulombFriction
+from roboctl.models.robot_model import Payload
 from roboctl.plants.plant import MAX_PLAUSIBLE_SPEED
 from roboctl.plants.sensors import JointSensors
 from roboctl.types import FloatArray, RobotState, SensorReading
@@ -43,6 +45,9 @@ class MujocoPlant:
         sensors: Joint sensor model (ideal by default).
         integrator: MuJoCo integrator; the file's choice when ``None``.
         apply_torque_limits: Clip torques to ``description.limits.torque_max``.
+        mass_scale: Factor on every body's mass and rotational inertia (model error the
+            controller does not know about); centres of mass stay put.
+        payload: A load fixed to the tool frame, also unknown to the controller.
     """
 
     def __init__(
@@ -54,6 +59,8 @@ class MujocoPlant:
         sensors: JointSensors | None = None,
         integrator: MujocoIntegrator | None = None,
         apply_torque_limits: bool = True,
+        mass_scale: float = 1.0,
+        payload: Payload | None = None,
     ) -> None:
         if not (np.isfinite(timestep) and timestep > 0):
             raise ValueError(f"timestep must be a positive number of seconds, got {timestep}")
@@ -65,11 +72,16 @@ class MujocoPlant:
                 "fixed-base arms with hinge or slide joints"
             )
         m.opt.timestep = timestep
+        _scale_masses(m, mass_scale)
+        if payload is not None:
+            _attach_payload(m, description.tool_frame, payload)
         if integrator is not None:
             m.opt.integrator = integrator.value
         # Direct torque actuation: actuators in the file (often position servos) are off.
         m.opt.disableflags |= mujoco.mjtDisableBit.mjDSBL_ACTUATION
         self._data = mujoco.MjData(m)
+        # Derived constants (subtree masses, solver weights) must follow the edited inertias.
+        mujoco.mj_setConst(m, self._data)
         self._dof = int(m.nv)
         self.name = description.name
         limits = description.limits
@@ -204,3 +216,46 @@ def _load_mujoco(description: RobotDescription) -> mujoco.MjModel:
         raise RobotDescriptionError(
             f"MuJoCo cannot load {str(description.path)!r}: {str(e).strip().splitlines()[0]}"
         ) from e
+
+
+def _scale_masses(m: mujoco.MjModel, scale: float) -> None:
+    if not (np.isfinite(scale) and scale > 0):
+        raise ValueError(f"mass_scale must be a positive factor, got {scale}")
+    m.body_mass[1:] *= scale
+    m.body_inertia[1:] *= scale
+
+
+def _attach_payload(m: mujoco.MjModel, tool_frame: str, payload: Payload) -> None:
+    """Merge a rigid payload into the body carrying the tool frame (site or body name)."""
+    if not payload.mass > 0:
+        raise ValueError(f"payload mass must be positive [kg], got {payload.mass}")
+    site = mujoco.mj_name2id(m, mujoco.mjtObj.mjOBJ_SITE, tool_frame)
+    if site >= 0:
+        body = int(m.site_bodyid[site])
+        placement = pin.SE3(_rotation(m.site_quat[site]), np.array(m.site_pos[site]))
+    else:
+        body = mujoco.mj_name2id(m, mujoco.mjtObj.mjOBJ_BODY, tool_frame)
+        body = body if body >= 0 else m.nbody - 1
+        placement = pin.SE3.Identity()
+    rotation = _rotation(m.body_iquat[body])
+    own = pin.Inertia(
+        float(m.body_mass[body]),
+        np.array(m.body_ipos[body]),
+        rotation @ np.diag(m.body_inertia[body]) @ rotation.T,
+    )
+    inertia = np.zeros((3, 3)) if payload.inertia is None else np.asarray(payload.inertia)
+    load = pin.Inertia(float(payload.mass), as_vector("payload.com", payload.com, 3), inertia)
+    total = own + placement.act(load)
+    principal, axes = np.linalg.eigh(total.inertia)
+    if np.linalg.det(axes) < 0:
+        axes[:, 0] = -axes[:, 0]  # a proper rotation for the principal frame
+    quaternion = pin.Quaternion(axes).coeffs()  # (x, y, z, w)
+    m.body_mass[body] = total.mass
+    m.body_ipos[body] = total.lever
+    m.body_inertia[body] = principal
+    m.body_iquat[body] = [quaternion[3], quaternion[0], quaternion[1], quaternion[2]]
+
+
+def _rotation(quaternion_wxyz: FloatArray) -> FloatArray:
+    w, x, y, z = (float(c) for c in quaternion_wxyz)
+    return np.array(pin.Quaternion(w, x, y, z).normalized().toRotationMatrix())
