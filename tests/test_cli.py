@@ -129,3 +129,17 @@ def test_the_console_script_is_installed():
     assert exe.is_file(), f"no roboctl script at {exe}; install the package with pip first"
     out = subprocess.run([exe, "robots", "--json"], capture_output=True, text=True, check=True)
     assert len(json.loads(out.stdout)) == 4
+
+
+def test_run_with_a_velocity_estimator_reports_its_error(capsys):
+    assert main(["run", "--robot", "panda", "--duration", "1", "--encoder-counts", "65536",
+                 "--velocity-estimator", "kalman", "--json"]) == 0  # fmt: skip
+    with_estimator = json.loads(capsys.readouterr().out)
+    assert 0 < with_estimator["rms_velocity_error_rad_s"] < 0.05
+    assert main(["run", "--robot", "panda", "--duration", "1", "--json"]) == 0
+    assert "rms_velocity_error_rad_s" not in json.loads(capsys.readouterr().out)
+
+
+def test_encoder_options_are_validated(capsys):
+    assert main(["run", "--encoder-counts", "0", "--velocity-estimator", "kalman"]) == 2
+    assert "counts_per_rev must be positive" in capsys.readouterr().err

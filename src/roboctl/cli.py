@@ -13,9 +13,15 @@ from rich.table import Table
 
 from roboctl.controllers.registry import CONTROLLERS
 from roboctl.errors import RoboctlError
-from roboctl.experiments.joint_motion import JointMotionRun, PlantKind, demo_run
+from roboctl.experiments.joint_motion import (
+    JointMotionRun,
+    PlantKind,
+    VelocityEstimatorKind,
+    demo_run,
+)
 from roboctl.experiments.metrics import RunSummary, summarize
 from roboctl.models.builtin import BUILTIN_ROBOTS
+from roboctl.plants.sensors import JointSensors
 
 
 def _parser() -> argparse.ArgumentParser:
@@ -40,6 +46,20 @@ def _parser() -> argparse.ArgumentParser:
     run.add_argument("--control-period", type=float, default=1e-3, help="controller period [s]")
     run.add_argument("--timestep", type=float, default=1e-3, help="plant timestep [s]")
     run.add_argument("--no-friction", action="store_true", help="simulate frictionless joints")
+    run.add_argument(
+        "--velocity-estimator",
+        choices=[kind.value for kind in VelocityEstimatorKind],
+        default=VelocityEstimatorKind.NONE.value,
+        help="estimate joint velocity from the encoders (none: use the plant's velocity)",
+    )
+    run.add_argument(
+        "--encoder-counts", type=int, metavar="N", help="encoder counts per revolution"
+    )
+    run.add_argument(
+        "--encoder-noise", type=float, default=0.0, metavar="RAD",
+        help="encoder noise standard deviation [rad]",
+    )  # fmt: skip
+    run.add_argument("--seed", type=int, default=0, help="seed of the sensor noise")
     run.add_argument("--log", metavar="PATH", help="save the run log (.npz) here")
     run.add_argument("--json", action="store_true", help="print one JSON object")
 
@@ -64,9 +84,16 @@ def _robots(as_json: bool, console: Console) -> None:
     console.print(table)
 
 
+def _sensors(counts: int | None, noise: float, seed: int) -> JointSensors:
+    if counts is None:
+        return JointSensors(position_noise_std=noise, seed=seed)
+    return JointSensors.from_counts(counts, position_noise_std=noise, seed=seed)
+
+
 def _report(summary: RunSummary, title: str, as_json: bool, console: Console) -> None:
     if as_json:
-        print(json.dumps(summary._asdict()))
+        # Keys that do not apply to this run (e.g. no estimator) are left out, not null.
+        print(json.dumps({k: v for k, v in summary._asdict().items() if v is not None}))
         return
     table = Table(title=title)
     table.add_column("metric")
@@ -81,6 +108,8 @@ def _report(summary: RunSummary, title: str, as_json: bool, console: Console) ->
         ("real-time factor", f"{summary.realtime_factor:.1f}×"),
         ("steps", str(summary.steps)),
     ]
+    if summary.rms_velocity_error_rad_s is not None:
+        rows.insert(3, ("RMS velocity error [rad/s]", f"{summary.rms_velocity_error_rad_s:.3e}"))
     for name, value in rows:
         table.add_row(escape(name), value)  # "[rad]" would otherwise be read as markup
     console.print(table)
@@ -102,6 +131,8 @@ def main(argv: Sequence[str] | None = None) -> int:
                 control_period=args.control_period,
                 plant_timestep=args.timestep,
                 friction=not args.no_friction,
+                sensors=_sensors(args.encoder_counts, args.encoder_noise, args.seed),
+                velocity_estimator=VelocityEstimatorKind(args.velocity_estimator),
             )
             log = run.run(log_path=args.log)
             title = f"{args.controller} on {log.metadata['robot']} ({args.plant} plant)"

@@ -9,6 +9,12 @@ from pathlib import Path
 import numpy as np
 
 from roboctl.controllers.registry import build_controller
+from roboctl.estimators.estimator import Estimator
+from roboctl.estimators.finite_difference import (
+    FilteredDifferenceEstimator,
+    FiniteDifferenceEstimator,
+)
+from roboctl.estimators.kalman import KalmanVelocityEstimator
 from roboctl.models.builtin import robot_description
 from roboctl.models.robot_model import RobotModel
 from roboctl.plants.mujoco_plant import MujocoPlant
@@ -23,6 +29,15 @@ from roboctl.trajectories.quintic import QuinticTrajectory
 DEFAULT_MOVE = 0.25
 #: Distance kept from the joint limits by the default move [rad].
 LIMIT_MARGIN = 0.1
+
+
+class VelocityEstimatorKind(enum.Enum):
+    """Which joint-velocity estimator sits between the encoders and the controller."""
+
+    NONE = "none"
+    FINITE_DIFFERENCE = "finite_difference"
+    BUTTERWORTH = "butterworth"
+    KALMAN = "kalman"
 
 
 class PlantKind(enum.Enum):
@@ -49,6 +64,8 @@ class JointMotionRun:
         plant_timestep: Plant integration step [s].
         friction: Simulate the robot's published friction (if any) on the plant.
         sensors: Joint sensor model of the plant.
+        velocity_estimator: Estimator of the joint velocity from the encoder positions;
+            ``NONE`` hands the controller the plant's velocity reading.
     """
 
     robot: str = "panda"
@@ -59,6 +76,21 @@ class JointMotionRun:
     plant_timestep: float = 1e-3
     friction: bool = True
     sensors: JointSensors = field(default_factory=JointSensors)
+    velocity_estimator: VelocityEstimatorKind = VelocityEstimatorKind.NONE
+
+    def estimator(self) -> Estimator | None:
+        """The configured velocity estimator, tuned to the encoder model."""
+        kind, period = self.velocity_estimator, self.control_period
+        if kind is VelocityEstimatorKind.NONE:
+            return None
+        if kind is VelocityEstimatorKind.FINITE_DIFFERENCE:
+            return FiniteDifferenceEstimator(period)
+        if kind is VelocityEstimatorKind.BUTTERWORTH:
+            return FilteredDifferenceEstimator(period)
+        quantum = self.sensors.encoder_resolution
+        # σ² = Δ²/12 + σ_n²; a floor keeps the Riccati equation well posed for ideal encoders.
+        sigma = max(np.sqrt(quantum**2 / 12 + self.sensors.position_noise_std**2), 1e-7)
+        return KalmanVelocityEstimator(period, measurement_noise_std=sigma)
 
     def target(self, model: RobotModel) -> np.ndarray:
         """The pose [rad] the move goes to."""
@@ -91,6 +123,7 @@ class JointMotionRun:
             reference,
             duration=self.duration,
             control_period=self.control_period,
+            estimator=self.estimator(),
             metadata={"robot": model.name, "controller_name": self.controller},
         )
         if log_path is not None:

@@ -21,6 +21,8 @@ class RunSummary(NamedTuple):
         compute_us_p99: 99th percentile of the compute time [µs].
         realtime_factor: Simulated time over wall time, logging included.
         steps: Number of control ticks.
+        rms_velocity_error_rad_s: RMS of estimated minus true joint velocity [rad/s] when an
+            estimator was in the loop, else ``None``.
     """
 
     rms_joint_error_rad: float
@@ -31,6 +33,7 @@ class RunSummary(NamedTuple):
     compute_us_p99: float
     realtime_factor: float
     steps: int
+    rms_velocity_error_rad_s: float | None = None
 
 
 def summarize(log: RunLog) -> RunSummary:
@@ -46,4 +49,9 @@ def summarize(log: RunLog) -> RunSummary:
         compute_us_p99=float(np.percentile(compute_us, 99)),
         realtime_factor=float(log.metadata.get("realtime_factor", float("nan"))),
         steps=log.steps,
+        rms_velocity_error_rad_s=(
+            None
+            if log.metadata.get("estimator") is None
+            else float(np.sqrt(np.mean(log.velocity_error**2)))
+        ),
     )

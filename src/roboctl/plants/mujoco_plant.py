@@ -115,6 +115,8 @@ class MujocoPlant:
         self._bad_qacc = d.warning[mujoco.mjtWarning.mjWARN_BADQACC]
         self._q = self._qpos.copy()
         self._v = self._qvel.copy()
+        self._wrench: FloatArray | None = None
+        self._tool_site = mujoco.mj_name2id(m, mujoco.mjtObj.mjOBJ_SITE, description.tool_frame)
 
     # ------------------------------------------------------------------------- protocol
 
@@ -152,12 +154,17 @@ class MujocoPlant:
         tau = np.minimum(np.maximum(tau, -self.torque_max), self.torque_max)
         m, d, qvel = self._model, self._data, self._qvel
         warnings_before = self._bad_qacc.number
-        if self._explicit_friction is None:
+        if self._explicit_friction is None and self._wrench is None:
             self._qfrc_applied[:] = tau
             mujoco.mj_step(m, d, substeps)
         else:
             for _ in range(substeps):
-                self._qfrc_applied[:] = tau - self._explicit_friction.torque(qvel)
+                if self._explicit_friction is None:
+                    self._qfrc_applied[:] = tau
+                else:
+                    self._qfrc_applied[:] = tau - self._explicit_friction.torque(qvel)
+                if self._wrench is not None:
+                    self._apply_tool_wrench(self._wrench)
                 mujoco.mj_step(m, d)
         self._tau_applied = tau
         if self._bad_qacc.number != warnings_before:
@@ -167,6 +174,32 @@ class MujocoPlant:
         if not np.abs(qvel).max() < MAX_PLAUSIBLE_SPEED:
             raise SimulationDiverged("non-finite or runaway velocity", d.time, d.qpos, qvel)
         return self._read()
+
+    def set_external_wrench(self, wrench: ArrayLike | None) -> None:
+        """Apply a constant wrench to the tool from now on (``None`` removes it).
+
+        Args:
+            wrench: Force [N] and torque [N·m] on the robot, world axes, linear first, the
+                torque taken about the tool frame's origin.
+        """
+        if wrench is None:
+            self._wrench = None
+            self._data.xfrc_applied[:] = 0.0
+            return
+        if self._tool_site < 0:
+            raise RobotDescriptionError(
+                f"{self.name!r} has no site for its tool frame; add a <site> to the MJCF file "
+                "to apply a tool wrench"
+            )
+        self._wrench = as_vector("wrench", wrench, 6).copy()
+
+    def _apply_tool_wrench(self, wrench: FloatArray) -> None:
+        # MuJoCo applies xfrc_applied at the body's centre of mass: shift the torque there.
+        d = self._data
+        body = self._model.site_bodyid[self._tool_site]
+        lever = d.site_xpos[self._tool_site] - d.xipos[body]
+        d.xfrc_applied[body, :3] = wrench[:3]
+        d.xfrc_applied[body, 3:] = wrench[3:] + np.cross(lever, wrench[:3])
 
     def ground_truth(self) -> RobotState:
         """Exact simulated state (tests and metrics only)."""

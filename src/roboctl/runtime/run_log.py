@@ -18,6 +18,8 @@ _SERIES = (
     "v",
     "q_measured",
     "v_measured",
+    "q_estimated",
+    "v_estimated",
     "q_ref",
     "v_ref",
     "a_ref",
@@ -35,8 +37,11 @@ class RunLog:
         t: Tick times [s], (N,).
         q: True joint positions [rad], (N, n).
         v: True joint velocities [rad/s], (N, n).
-        q_measured: Joint positions the controller saw [rad], (N, n).
-        v_measured: Joint velocities the controller saw [rad/s], (N, n).
+        q_measured: Joint positions the sensors reported [rad], (N, n).
+        v_measured: Joint velocities the sensors reported [rad/s], (N, n).
+        q_estimated: Joint positions the controller used [rad], (N, n): the estimator's output,
+            or the measurement when no estimator is configured.
+        v_estimated: Joint velocities the controller used [rad/s], (N, n).
         q_ref: Reference positions [rad], (N, n).
         v_ref: Reference velocities [rad/s], (N, n).
         a_ref: Reference accelerations [rad/s²], (N, n).
@@ -51,6 +56,8 @@ class RunLog:
     v: FloatArray
     q_measured: FloatArray
     v_measured: FloatArray
+    q_estimated: FloatArray
+    v_estimated: FloatArray
     q_ref: FloatArray
     v_ref: FloatArray
     a_ref: FloatArray
@@ -68,6 +75,12 @@ class RunLog:
     def joint_error(self) -> FloatArray:
         """Tracking error ``q_ref − q`` [rad], (N, n), on the true state."""
         result: FloatArray = self.q_ref - self.q
+        return result
+
+    @property
+    def velocity_error(self) -> FloatArray:
+        """Velocity the controller used minus the true velocity [rad/s], (N, n)."""
+        result: FloatArray = self.v_estimated - self.v
         return result
 
     def save(self, path: str | Path) -> Path:

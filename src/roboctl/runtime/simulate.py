@@ -9,6 +9,7 @@ import numpy as np
 
 from roboctl.controllers.controller import Capability, Controller
 from roboctl.errors import DimensionMismatch, RoboctlError
+from roboctl.estimators.estimator import Estimator
 from roboctl.plants.plant import Plant
 from roboctl.runtime.run_log import RunLog
 from roboctl.trajectories.trajectory import Trajectory
@@ -47,6 +48,8 @@ class ClosedLoop:
         trajectory: The joint reference.
         control_period: Time between controller ticks [s]; an integer multiple of
             ``plant.timestep``.
+        estimator: Turns sensor readings into the state the controller sees; ``None`` hands
+            the controller the readings themselves.
     """
 
     def __init__(
@@ -56,11 +59,15 @@ class ClosedLoop:
         trajectory: Trajectory,
         *,
         control_period: float = 1e-3,
+        estimator: Estimator | None = None,
     ) -> None:
         for name, dof in (("controller", controller.dof), ("trajectory", trajectory.dof)):
             if dof != plant.dof:
                 raise DimensionMismatch(f"{name} joints", (plant.dof,), (dof,))
-        missing = controller.requires & ~Capability.MODEL
+        provided = Capability.MODEL
+        if estimator is not None and getattr(estimator, "observer", None) is not None:
+            provided |= Capability.FT_SENSOR  # an estimated wrench fills RobotState.wrench
+        missing = controller.requires & ~provided
         if missing:
             raise RoboctlError(
                 f"{type(controller).__name__} requires {missing}, which this setup does not "
@@ -69,6 +76,7 @@ class ClosedLoop:
         self.plant = plant
         self.controller = controller
         self.trajectory = trajectory
+        self.estimator = estimator
         self.control_period = float(control_period)
         self.substeps = substeps_per_tick(control_period, plant.timestep)
 
@@ -91,19 +99,25 @@ class ClosedLoop:
         n = self.plant.dof
         start = self.trajectory.sample(0.0)
         reading = self.plant.reset(start.q if q0 is None else q0, v0)
-        self.controller.reset(RobotState(t=reading.t, q=reading.q, v=reading.v))
+        estimator = self.estimator
+        if estimator is None:
+            state = RobotState(t=reading.t, q=reading.q, v=reading.v)
+        else:
+            state = estimator.reset(reading)
+        self.controller.reset(state)
 
         series = {
             name: np.empty((ticks, n))
             for name in (
-                "q", "v", "q_measured", "v_measured", "q_ref", "v_ref", "a_ref", "tau",
-                "tau_applied",
+                "q", "v", "q_measured", "v_measured", "q_estimated", "v_estimated", "q_ref",
+                "v_ref", "a_ref", "tau", "tau_applied",
             )
         }  # fmt: skip
         t_log = np.empty(ticks)
         compute_time = np.empty(ticks)
         q_log, v_log = series["q"], series["v"]
         qm_log, vm_log = series["q_measured"], series["v_measured"]
+        qe_log, ve_log = series["q_estimated"], series["v_estimated"]
         qr_log, vr_log, ar_log = series["q_ref"], series["v_ref"], series["a_ref"]
         tau_log, applied_log = series["tau"], series["tau_applied"]
 
@@ -113,7 +127,11 @@ class ClosedLoop:
         wall_start = clock()
         for k in range(ticks):
             t = k * period
-            state = RobotState(t=t, q=reading.q, v=reading.v)
+            if k > 0:
+                if estimator is None:
+                    state = RobotState(t=t, q=reading.q, v=reading.v)
+                else:
+                    state = estimator.update(reading)
             ref = trajectory.sample(t)
             tick_start = clock()
             command = controller.compute(state, ref)
@@ -124,6 +142,8 @@ class ClosedLoop:
             v_log[k] = truth.v
             qm_log[k] = reading.q
             vm_log[k] = reading.v
+            qe_log[k] = state.q
+            ve_log[k] = state.v
             qr_log[k] = ref.q
             vr_log[k] = ref.v
             ar_log[k] = ref.a
@@ -135,6 +155,7 @@ class ClosedLoop:
         info = {
             "controller": type(controller).__name__,
             "plant": type(plant).__name__,
+            "estimator": None if estimator is None else type(estimator).__name__,
             "control_period": period,
             "plant_timestep": plant.timestep,
             "duration": ticks * period,
@@ -152,6 +173,7 @@ def simulate(
     *,
     duration: float,
     control_period: float = 1e-3,
+    estimator: Estimator | None = None,
     q0: np.ndarray | None = None,
     v0: np.ndarray | None = None,
     metadata: dict[str, Any] | None = None,
@@ -165,9 +187,13 @@ def simulate(
         duration: Simulated time [s].
         control_period: Controller period [s], an integer multiple of ``plant.timestep``
             (else ValueError before anything runs).
+        estimator: State estimator between the sensors and the controller (e.g. a Kalman
+            velocity filter); ``None`` feeds the controller the readings.
         q0: Initial joint positions [rad]; the reference at t = 0 by default.
         v0: Initial joint velocities [rad/s]; zero by default.
         metadata: Extra entries for ``RunLog.metadata``.
     """
-    loop = ClosedLoop(plant, controller, trajectory, control_period=control_period)
+    loop = ClosedLoop(
+        plant, controller, trajectory, control_period=control_period, estimator=estimator
+    )
     return loop.run(duration, q0=q0, v0=v0, metadata=metadata)
