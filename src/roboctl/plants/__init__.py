@@ -1,15 +1,22 @@
 """Plants: the robot as it really is (MuJoCo) or as the exact rigid-body model says."""
 
+from roboctl.plants.contact import ContactSurface, incline, table, wall
+from roboctl.plants.force_sensor import ForceTorqueSensor
 from roboctl.plants.mujoco_plant import MujocoIntegrator, MujocoPlant
 from roboctl.plants.plant import Plant
 from roboctl.plants.rigid_body_plant import RigidBodyIntegrator, RigidBodyPlant
 from roboctl.plants.sensors import JointSensors
 
 __all__ = [
+    "ContactSurface",
+    "ForceTorqueSensor",
     "JointSensors",
     "MujocoIntegrator",
     "MujocoPlant",
     "Plant",
     "RigidBodyIntegrator",
     "RigidBodyPlant",
+    "incline",
+    "table",
+    "wall",
 ]

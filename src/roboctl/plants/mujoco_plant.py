@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import enum
+from collections.abc import Sequence
 
 import mujoco
 import numpy as np
@@ -13,6 +14,8 @@ from roboctl.errors import RobotDescriptionError, SimulationDiverged
 from roboctl.models.description import RobotDescription
 from roboctl.models.friction import JointFriction, ViscousCoulombFriction
 from roboctl.models.robot_model import Payload
+from roboctl.plants.contact import ContactSurface
+from roboctl.plants.force_sensor import ForceTorqueSensor
 from roboctl.plants.plant import MAX_PLAUSIBLE_SPEED
 from roboctl.plants.sensors import JointSensors
 from roboctl.types import FloatArray, RobotState, SensorReading
@@ -48,6 +51,9 @@ class MujocoPlant:
         mass_scale: Factor on every body's mass and rotational inertia (model error the
             controller does not know about); centres of mass stay put.
         payload: A load fixed to the tool frame, also unknown to the controller.
+        environment: Surfaces the tool can touch (see ``roboctl.plants.contact``).
+        tool_radius: Radius [m] of the spherical tool tip that touches them.
+        force_sensor: A wrist F/T sensor; readings then carry the tool wrench.
     """
 
     def __init__(
@@ -61,6 +67,9 @@ class MujocoPlant:
         apply_torque_limits: bool = True,
         mass_scale: float = 1.0,
         payload: Payload | None = None,
+        environment: Sequence[ContactSurface] = (),
+        tool_radius: float = 0.0,
+        force_sensor: ForceTorqueSensor | None = None,
     ) -> None:
         if not (np.isfinite(timestep) and timestep > 0):
             raise ValueError(f"timestep must be a positive number of seconds, got {timestep}")
@@ -117,6 +126,20 @@ class MujocoPlant:
         self._v = self._qvel.copy()
         self._wrench: FloatArray | None = None
         self._tool_site = mujoco.mj_name2id(m, mujoco.mjtObj.mjOBJ_SITE, description.tool_frame)
+        self.environment = tuple(environment)
+        if not (np.isfinite(tool_radius) and tool_radius >= 0):
+            raise ValueError(f"tool_radius must be non-negative [m], got {tool_radius}")
+        self.tool_radius = float(tool_radius)
+        if (self.environment or force_sensor is not None) and self._tool_site < 0:
+            raise RobotDescriptionError(
+                f"{description.name!r} has no <site name={description.tool_frame!r}>; contact "
+                "and force sensing act at the tool site, so add one to the MJCF file"
+            )
+        self.force_sensor = force_sensor
+        self._ft_rng = None if force_sensor is None else force_sensor.generator()
+        self._tool_wrench = np.zeros(6)
+        self._jacp = np.zeros((3, m.nv))
+        self._jacr = np.zeros((3, m.nv))
 
     # ------------------------------------------------------------------------- protocol
 
@@ -144,7 +167,12 @@ class MujocoPlant:
         self._data.qvel[:] = v
         mujoco.mj_forward(self._model, self._data)
         self._rng = self.sensors.generator()
+        if self.force_sensor is not None:
+            self._ft_rng = self.force_sensor.generator()
         self._tau_applied = np.zeros(self._dof)
+        self._tool_wrench = np.zeros(6)
+        if self.environment or self._wrench is not None:
+            self._interaction_wrench()  # a reset inside a surface already reads its force
         return self._read()
 
     def step(self, tau: ArrayLike, substeps: int = 1) -> SensorReading:
@@ -154,7 +182,8 @@ class MujocoPlant:
         tau = np.minimum(np.maximum(tau, -self.torque_max), self.torque_max)
         m, d, qvel = self._model, self._data, self._qvel
         warnings_before = self._bad_qacc.number
-        if self._explicit_friction is None and self._wrench is None:
+        interacting = self._wrench is not None or bool(self.environment)
+        if self._explicit_friction is None and not interacting:
             self._qfrc_applied[:] = tau
             mujoco.mj_step(m, d, substeps)
         else:
@@ -163,8 +192,8 @@ class MujocoPlant:
                     self._qfrc_applied[:] = tau
                 else:
                     self._qfrc_applied[:] = tau - self._explicit_friction.torque(qvel)
-                if self._wrench is not None:
-                    self._apply_tool_wrench(self._wrench)
+                if interacting:
+                    self._apply_tool_wrench(self._interaction_wrench())
                 mujoco.mj_step(m, d)
         self._tau_applied = tau
         if self._bad_qacc.number != warnings_before:
@@ -192,6 +221,36 @@ class MujocoPlant:
                 "to apply a tool wrench"
             )
         self._wrench = as_vector("wrench", wrench, 6).copy()
+
+    @property
+    def measures_wrench(self) -> bool:
+        """Whether readings carry a tool wrench (a force sensor is fitted)."""
+        return self.force_sensor is not None
+
+    def tool_wrench(self) -> FloatArray:
+        """True wrench [N, N·m] on the tool over the last step (contact plus any external
+        wrench), world axes, linear first, torque about the tool origin (tests and metrics)."""
+        return self._tool_wrench.copy()
+
+    def _interaction_wrench(self) -> FloatArray:
+        """Contact plus external wrench at the tool, from the current (not last step's) state."""
+        wrench = np.zeros(6) if self._wrench is None else self._wrench.copy()
+        if self.environment:
+            m, d, site = self._model, self._data, self._tool_site
+            # mj_step's data hold the kinematics of the previous state; contact needs now.
+            mujoco.mj_kinematics(m, d)
+            mujoco.mj_comPos(m, d)
+            mujoco.mj_jacSite(m, d, self._jacp, self._jacr, site)
+            position = np.array(d.site_xpos[site])
+            velocity = self._jacp @ d.qvel
+            for surface in self.environment:
+                lever = -self.tool_radius * surface.normal
+                force = surface.force(position + lever, velocity)
+                if force.any():
+                    wrench[:3] += force
+                    wrench[3:] += np.cross(lever, force)
+        self._tool_wrench = wrench
+        return wrench
 
     def _apply_tool_wrench(self, wrench: FloatArray) -> None:
         # MuJoCo applies xfrc_applied at the body's centre of mass: shift the torque there.
@@ -234,7 +293,12 @@ class MujocoPlant:
             q, v = self._q, self._v
         else:
             q, v = self.sensors.measure(self._q, self._v, self._rng)
-        return SensorReading(t=float(d.time), q=q, v=v, tau_applied=self._tau_applied)
+        wrench = None
+        if self.force_sensor is not None and self._ft_rng is not None:
+            wrench = self.force_sensor.measure(self._tool_wrench, self._ft_rng)
+        return SensorReading(
+            t=float(d.time), q=q, v=v, tau_applied=self._tau_applied, wrench=wrench
+        )
 
     def __repr__(self) -> str:
         return f"MujocoPlant({self.name!r}, dof={self._dof}, timestep={self.timestep})"

@@ -34,6 +34,11 @@ class Plant(Protocol):
         """Current simulated time [s]."""
         ...
 
+    @property
+    def measures_wrench(self) -> bool:
+        """Whether readings carry a tool wrench (``SensorReading.wrench``)."""
+        ...
+
     def reset(self, q: ArrayLike, v: ArrayLike | None = None) -> SensorReading:
         """Put the robot at joint positions ``q`` [rad] and velocities ``v`` [rad/s] (default
         zero), time 0, and return the first sensor reading."""

@@ -88,6 +88,11 @@ class RigidBodyPlant:
         """Simulated time [s]."""
         return self._t
 
+    @property
+    def measures_wrench(self) -> bool:
+        """False: the rigid-body plant has no contact and no force sensor."""
+        return False
+
     def reset(self, q: ArrayLike, v: ArrayLike | None = None) -> SensorReading:
         """Reset to ``(q [rad], v [rad/s])`` at time 0 and re-seed the sensor noise."""
         self._q = as_vector("q", q, self._dof).copy()

@@ -13,7 +13,7 @@ from roboctl.estimators.estimator import Estimator
 from roboctl.plants.plant import Plant
 from roboctl.runtime.run_log import RunLog
 from roboctl.trajectories.trajectory import Trajectory
-from roboctl.types import RobotState
+from roboctl.types import RobotState, SensorReading
 
 #: Relative tolerance when checking that the control period is a multiple of the plant step.
 _PERIOD_TOLERANCE = 1e-9
@@ -65,6 +65,8 @@ class ClosedLoop:
             if dof != plant.dof:
                 raise DimensionMismatch(f"{name} joints", (plant.dof,), (dof,))
         provided = Capability.MODEL
+        if plant.measures_wrench:
+            provided |= Capability.FT_SENSOR
         if estimator is not None and getattr(estimator, "observer", None) is not None:
             provided |= Capability.FT_SENSOR  # an estimated wrench fills RobotState.wrench
         missing = controller.requires & ~provided
@@ -77,6 +79,10 @@ class ClosedLoop:
         self.controller = controller
         self.trajectory = trajectory
         self.estimator = estimator
+        # The measured wrench reaches the controller only if it declared it needs one.
+        self._pass_wrench = bool(controller.requires & Capability.FT_SENSOR) and (
+            plant.measures_wrench
+        )
         self.control_period = float(control_period)
         self.substeps = substeps_per_tick(control_period, plant.timestep)
 
@@ -100,8 +106,9 @@ class ClosedLoop:
         start = self.trajectory.sample(0.0)
         reading = self.plant.reset(start.q if q0 is None else q0, v0)
         estimator = self.estimator
+        pass_wrench = self._pass_wrench
         if estimator is None:
-            state = RobotState(t=reading.t, q=reading.q, v=reading.v)
+            state = _measured_state(reading, pass_wrench)
         else:
             state = estimator.reset(reading)
         self.controller.reset(state)
@@ -129,7 +136,7 @@ class ClosedLoop:
             t = k * period
             if k > 0:
                 if estimator is None:
-                    state = RobotState(t=t, q=reading.q, v=reading.v)
+                    state = _measured_state(reading, pass_wrench)
                 else:
                     state = estimator.update(reading)
             ref = trajectory.sample(t)
@@ -164,6 +171,11 @@ class ClosedLoop:
         }
         info.update(metadata or {})
         return RunLog(t=t_log, compute_time=compute_time, metadata=info, **series)
+
+
+def _measured_state(reading: SensorReading, pass_wrench: bool) -> RobotState:
+    wrench = reading.wrench if pass_wrench else None
+    return RobotState(t=reading.t, q=reading.q, v=reading.v, wrench=wrench)
 
 
 def simulate(
