@@ -143,3 +143,26 @@ def test_run_with_a_velocity_estimator_reports_its_error(capsys):
 def test_encoder_options_are_validated(capsys):
     assert main(["run", "--encoder-counts", "0", "--velocity-estimator", "kalman"]) == 2
     assert "counts_per_rev must be positive" in capsys.readouterr().err
+
+
+def test_gains_can_be_overridden_by_name_and_typos_are_refused(capsys):
+    assert main(["run", "--robot", "planar2", "--duration", "0.5", "--gain", "kp=400",
+                 "--gain", "kd=40", "--json"]) == 0  # fmt: skip
+    capsys.readouterr()
+    assert main(["run", "--robot", "planar2", "--gain", "kq=400"]) == 2
+    assert "unknown gain for PDGains 'kq'; known: kd, kp" in capsys.readouterr().err
+    assert main(["run", "--robot", "planar2", "--gain", "kp"]) == 2
+    assert "NAME=VALUE" in capsys.readouterr().err
+
+
+@pytest.mark.parametrize("plant", ["mujoco", "rigid"])
+def test_plant_side_model_error_degrades_pd_gravity_the_same_on_both_plants(capsys, plant):
+    # PD + gravity compensates the nominal weight only: an unknown 2 kg payload and 30% heavier
+    # links leave a steady-state sag of about Kp⁻¹ Δg, far above the nominal run's error.
+    args = ["run", "--robot", "panda", "--duration", "2", "--plant", plant, "--json"]
+    assert main(args) == 0
+    nominal = json.loads(capsys.readouterr().out)
+    assert main([*args, "--payload-kg", "2", "--mass-scale", "1.3"]) == 0
+    perturbed = json.loads(capsys.readouterr().out)
+    assert perturbed["final_joint_error_rad"] > 100 * nominal["final_joint_error_rad"]
+    assert perturbed["final_joint_error_rad"] > 1e-2

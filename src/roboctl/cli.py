@@ -60,6 +60,18 @@ def _parser() -> argparse.ArgumentParser:
         help="encoder noise standard deviation [rad]",
     )  # fmt: skip
     run.add_argument("--seed", type=int, default=0, help="seed of the sensor noise")
+    run.add_argument(
+        "--gain", action="append", default=[], metavar="NAME=VALUE",
+        help="override one gain of the controller (repeatable), e.g. --gain kp=400",
+    )  # fmt: skip
+    run.add_argument(
+        "--payload-kg", type=float, default=0.0, metavar="M",
+        help="extra mass at the plant's tool [kg], unknown to the controller",
+    )  # fmt: skip
+    run.add_argument(
+        "--mass-scale", type=float, default=1.0, metavar="S",
+        help="scale all link masses of the plant, unknown to the controller",
+    )  # fmt: skip
     run.add_argument("--log", metavar="PATH", help="save the run log (.npz) here")
     run.add_argument("--json", action="store_true", help="print one JSON object")
 
@@ -82,6 +94,21 @@ def _robots(as_json: bool, console: Console) -> None:
     for row in rows:
         table.add_row(escape(str(row["name"])), str(row["dof"]), escape(str(row["source"])))
     console.print(table)
+
+
+def _gain_overrides(items: list[str]) -> dict[str, float]:
+    gains: dict[str, float] = {}
+    for item in items:
+        name, sep, value = item.partition("=")
+        try:
+            if not sep or not name:
+                raise ValueError
+            gains[name.strip()] = float(value)
+        except ValueError:
+            raise ValueError(
+                f"--gain {item!r} is not NAME=VALUE with a number, e.g. --gain kp=400"
+            ) from None
+    return gains
 
 
 def _sensors(counts: int | None, noise: float, seed: int) -> JointSensors:
@@ -133,6 +160,9 @@ def main(argv: Sequence[str] | None = None) -> int:
                 friction=not args.no_friction,
                 sensors=_sensors(args.encoder_counts, args.encoder_noise, args.seed),
                 velocity_estimator=VelocityEstimatorKind(args.velocity_estimator),
+                gains=_gain_overrides(args.gain),
+                payload_kg=args.payload_kg,
+                mass_scale=args.mass_scale,
             )
             log = run.run(log_path=args.log)
             title = f"{args.controller} on {log.metadata['robot']} ({args.plant} plant)"

@@ -1,15 +1,40 @@
-"""Controllers by name, for scenario files and the CLI (the only place names are strings)."""
+"""Controllers by name, for scenario files and the CLI (the only place names are strings).
+
+Each entry builds its law with default gains for the robot at hand; a scenario or the command
+line may override individual gains by name (``--gain kp=400``). Overrides are checked against
+the law's gain fields, so a typo is an error listing the valid names, never silently ignored.
+"""
 
 from __future__ import annotations
 
-from collections.abc import Callable
-from typing import NamedTuple
+import dataclasses
+from collections.abc import Callable, Mapping
+from typing import Any, NamedTuple, TypeVar
 
 from roboctl.controllers.controller import Controller
 from roboctl.controllers.gains import PDGains
 from roboctl.controllers.joint.pd_gravity import PDGravityController
-from roboctl.errors import UnknownName
+from roboctl.errors import InvalidGains, UnknownName
+from roboctl.models.friction import JointFriction
 from roboctl.models.robot_model import RobotModel
+
+GainSet = TypeVar("GainSet")
+
+
+class BuildContext(NamedTuple):
+    """What a registry entry may use to build its controller.
+
+    Attributes:
+        model: The controller's model of the robot.
+        control_period: Controller period [s].
+        gains: Gain overrides by field name (a scalar applies to every joint).
+        friction: The robot's published friction law, for laws that compensate it.
+    """
+
+    model: RobotModel
+    control_period: float = 1e-3
+    gains: Mapping[str, float] = {}
+    friction: JointFriction | None = None
 
 
 class ControllerEntry(NamedTuple):
@@ -18,17 +43,36 @@ class ControllerEntry(NamedTuple):
     Attributes:
         name: Registry name.
         summary: One line on the law.
-        build: Builds the controller with default gains for a model.
+        build: Builds the controller from a :class:`BuildContext`.
     """
 
     name: str
     summary: str
-    build: Callable[[RobotModel], Controller]
+    build: Callable[[BuildContext], Controller]
 
 
-def _pd_gravity(model: RobotModel) -> Controller:
+def with_overrides(defaults: GainSet, overrides: Mapping[str, float]) -> GainSet:
+    """``defaults`` with the named fields replaced; the gain set's own validation runs again.
+
+    Raises:
+        UnknownName: For a name that is not a field of the gain set (the fields are listed).
+    """
+    if not overrides:
+        return defaults
+    if not dataclasses.is_dataclass(defaults) or isinstance(defaults, type):
+        raise TypeError(f"gain overrides need a dataclass instance, got {defaults!r}")
+    names = [f.name for f in dataclasses.fields(defaults) if f.init]
+    for name in overrides:
+        if name not in names:
+            raise UnknownName(f"gain for {type(defaults).__name__}", name, names)
+    changes: dict[str, Any] = dict(overrides)
+    return dataclasses.replace(defaults, **changes)
+
+
+def _pd_gravity(context: BuildContext) -> Controller:
     # ω = 20 rad/s per joint: stiff enough to track, slow enough for 1 kHz (ω·dt = 0.02).
-    return PDGravityController(model, PDGains.critically_damped(model, natural_frequency=20.0))
+    gains = PDGains.critically_damped(context.model, natural_frequency=20.0)
+    return PDGravityController(context.model, with_overrides(gains, context.gains))
 
 
 CONTROLLERS: dict[str, ControllerEntry] = {
@@ -45,6 +89,30 @@ def controller_entry(name: str) -> ControllerEntry:
         raise UnknownName("controller", name, CONTROLLERS) from None
 
 
-def build_controller(name: str, model: RobotModel) -> Controller:
-    """The controller called ``name`` with its default gains for ``model``."""
-    return controller_entry(name).build(model)
+def build_controller(
+    name: str,
+    model: RobotModel,
+    *,
+    control_period: float = 1e-3,
+    gains: Mapping[str, float] | None = None,
+    friction: JointFriction | None = None,
+) -> Controller:
+    """The controller called ``name`` for ``model``, default gains unless overridden.
+
+    Args:
+        name: Registry name (see ``CONTROLLERS``).
+        model: The controller's model.
+        control_period: Controller period [s].
+        gains: Gain overrides by field name.
+        friction: Friction law available for compensation.
+
+    Raises:
+        UnknownName: For an unknown controller or gain name.
+        InvalidGains: For a gain value the law rejects.
+    """
+    entry = controller_entry(name)
+    context = BuildContext(model, control_period, dict(gains or {}), friction)
+    try:
+        return entry.build(context)
+    except TypeError as e:  # a gain value of the wrong kind (e.g. a string)
+        raise InvalidGains(", ".join(sorted(context.gains)) or name, str(e)) from e

@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import enum
+from collections.abc import Mapping
 from dataclasses import dataclass, field
 from pathlib import Path
 
@@ -16,7 +17,8 @@ from roboctl.estimators.finite_difference import (
 )
 from roboctl.estimators.kalman import KalmanVelocityEstimator
 from roboctl.models.builtin import robot_description
-from roboctl.models.robot_model import RobotModel
+from roboctl.models.description import RobotDescription
+from roboctl.models.robot_model import Payload, RobotModel
 from roboctl.plants.mujoco_plant import MujocoPlant
 from roboctl.plants.plant import Plant
 from roboctl.plants.rigid_body_plant import RigidBodyPlant
@@ -66,6 +68,10 @@ class JointMotionRun:
         sensors: Joint sensor model of the plant.
         velocity_estimator: Estimator of the joint velocity from the encoder positions;
             ``NONE`` hands the controller the plant's velocity reading.
+        gains: Gain overrides by name for the controller (e.g. ``{"kp": 400.0}``).
+        payload_kg: Point mass [kg] at the tool of the plant, unknown to the controller.
+        mass_scale: Factor on every link mass and inertia of the plant, unknown to the
+            controller.
     """
 
     robot: str = "panda"
@@ -77,6 +83,9 @@ class JointMotionRun:
     friction: bool = True
     sensors: JointSensors = field(default_factory=JointSensors)
     velocity_estimator: VelocityEstimatorKind = VelocityEstimatorKind.NONE
+    gains: Mapping[str, float] = field(default_factory=dict)
+    payload_kg: float = 0.0
+    mass_scale: float = 1.0
 
     def estimator(self) -> Estimator | None:
         """The configured velocity estimator, tuned to the encoder model."""
@@ -99,21 +108,42 @@ class JointMotionRun:
         hi = model.limits.position_max - LIMIT_MARGIN
         return np.clip(model.home + signs * DEFAULT_MOVE, lo, hi)
 
+    def build_plant(self, description: RobotDescription, model: RobotModel) -> Plant:
+        """The plant, with the configured friction, sensors and model error."""
+        if not (np.isfinite(self.payload_kg) and self.payload_kg >= 0):
+            raise ValueError(f"payload_kg must be a non-negative mass [kg], got {self.payload_kg}")
+        payload = Payload(mass=self.payload_kg) if self.payload_kg > 0 else None
+        friction = description.friction if self.friction else None
+        if self.plant is PlantKind.MUJOCO:
+            return MujocoPlant(
+                description,
+                timestep=self.plant_timestep,
+                friction=friction,
+                sensors=self.sensors,
+                mass_scale=self.mass_scale,
+                payload=payload,
+            )
+        if not (np.isfinite(self.mass_scale) and self.mass_scale > 0):
+            raise ValueError(f"mass_scale must be a positive factor, got {self.mass_scale}")
+        truth = model.perturbed(
+            mass_scale=self.mass_scale, inertia_scale=self.mass_scale, payload=payload
+        )
+        return RigidBodyPlant(
+            truth, timestep=self.plant_timestep, friction=friction, sensors=self.sensors
+        )
+
     def run(self, *, log_path: str | Path | None = None) -> RunLog:
         """Build everything, run, optionally save the log, and return it."""
         description = robot_description(self.robot)
         model = description.build_model()
-        controller = build_controller(self.controller, model)
-        plant: Plant
-        friction = description.friction if self.friction else None
-        if self.plant is PlantKind.MUJOCO:
-            plant = MujocoPlant(
-                description, timestep=self.plant_timestep, friction=friction, sensors=self.sensors
-            )
-        else:
-            plant = RigidBodyPlant(
-                model, timestep=self.plant_timestep, friction=friction, sensors=self.sensors
-            )
+        controller = build_controller(
+            self.controller,
+            model,
+            control_period=self.control_period,
+            gains=self.gains,
+            friction=description.friction,
+        )
+        plant = self.build_plant(description, model)
         if not (np.isfinite(self.duration) and self.duration > 0):
             raise ValueError(f"duration must be a positive number of seconds, got {self.duration}")
         reference = QuinticTrajectory(model.home, self.target(model), duration=self.duration / 2)
