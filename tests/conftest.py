@@ -2,7 +2,14 @@
 
 from __future__ import annotations
 
-import numpy as np
+import os
+
+# One BLAS thread: the tests' matrices are tiny, and on a 2-core machine OpenBLAS's thread pool
+# only fights the test process for the cores (H∞ synthesis slows down 10-100×). Set before
+# NumPy loads its BLAS; CI exports the same.
+os.environ.setdefault("OPENBLAS_NUM_THREADS", "1")
+
+import numpy as np  # noqa: E402
 import pytest
 
 from roboctl.models import BUILTIN_ROBOTS, RobotModel, load_robot

@@ -107,7 +107,7 @@ def test_run_table_shows_units(capsys):
     ("args", "message"),
     [
         (["run", "--robot", "pnda"], "unknown robot 'pnda'; known: iiwa14, panda, planar2, ur5"),
-        (["run", "--controller", "pid"], "unknown controller 'pid'; known: pd_gravity"),
+        (["run", "--controller", "pdi"], "unknown controller 'pdi'; known: adaptive, "),
         (["run", "--robot", "/no/such/arm.urdf"], "does not exist"),
         (["run", "--duration", "-1"], "duration must be a positive"),
         (["run", "--control-period", "0.0015"], "not an integer multiple"),

@@ -56,5 +56,6 @@ def test_registered_controller_conforms(name, robot, rng):
 
 
 def test_unknown_controller_lists_the_known_ones():
-    with pytest.raises(UnknownName, match="unknown controller 'pid'; known: pd_gravity"):
-        build_controller("pid", load_robot("planar2"))
+    known = ", ".join(sorted(CONTROLLERS))
+    with pytest.raises(UnknownName, match=f"unknown controller 'pdi'; known: {known}$"):
+        build_controller("pdi", load_robot("planar2"))

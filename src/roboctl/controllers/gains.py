@@ -82,3 +82,47 @@ class PDGains:
             kp=natural_frequency**2 * inertia,
             kd=2.0 * damping_ratio * natural_frequency * inertia,
         )
+
+
+# ------------------------------------------------------------------ helpers for gain sets
+# Shared by the gain dataclasses that live next to their laws (pid.py, computed_torque.py,
+# sliding_mode.py): every gain set validates, broadcasts and scales the same way.
+
+
+def _matching_sizes(vectors: dict[str, FloatArray]) -> None:
+    """InvalidGains unless every vector has one entry or the same number ``n`` of entries."""
+    sizes = {name: vector.size for name, vector in vectors.items() if vector.size != 1}
+    if len(set(sizes.values())) > 1:
+        first, *others = sizes.items()
+        name, size = next((n, s) for n, s in others if s != first[1])
+        raise InvalidGains(name, f"has {size} entries but {first[0]} has {first[1]}")
+
+
+def _broadcast_fields(gains: object, names: tuple[str, ...], dof: int) -> dict[str, FloatArray]:
+    """The vector fields ``names`` of ``gains`` repeated to ``dof`` joints, ready to rebuild
+    the gain set; InvalidGains naming the first field whose length is neither 1 nor ``dof``."""
+    result: dict[str, FloatArray] = {}
+    for name in names:
+        value: FloatArray = getattr(gains, name)
+        if value.size not in (1, dof):
+            raise InvalidGains(name, f"has {value.size} entries for a robot with {dof} joints")
+        result[name] = np.broadcast_to(value, dof).copy()
+    return result
+
+
+def _positive_number(field: str, value: float, *, allow_zero: bool = False) -> float:
+    """``value`` as a float, or InvalidGains unless it is finite and positive (or zero)."""
+    try:
+        number = float(value)
+    except (TypeError, ValueError):
+        raise InvalidGains(field, f"must be a number, got {value!r}") from None
+    if not (np.isfinite(number) and (number > 0 or (allow_zero and number == 0))):
+        sign = "non-negative" if allow_zero else "positive"
+        raise InvalidGains(field, f"must be a finite {sign} number, got {value}")
+    return number
+
+
+def _inertia_diagonal(model: RobotModel, q: ArrayLike | None = None) -> FloatArray:
+    """``diag M(q)`` [kg·m²] at ``q`` (default: the home pose): the per-joint inertia that
+    scales torque gains, as in :meth:`PDGains.critically_damped`."""
+    return np.diag(model.mass_matrix(model.home if q is None else q)).copy()

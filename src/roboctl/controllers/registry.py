@@ -13,7 +13,19 @@ from typing import Any, NamedTuple, TypeVar
 
 from roboctl.controllers.controller import Controller
 from roboctl.controllers.gains import PDGains
+from roboctl.controllers.joint.adaptive import (
+    AdaptedParameters,
+    AdaptiveController,
+    AdaptiveGains,
+)
+from roboctl.controllers.joint.computed_torque import (
+    ComputedTorqueController,
+    ComputedTorqueGains,
+)
+from roboctl.controllers.joint.hinf import HInfinityController, HInfinityDesign
 from roboctl.controllers.joint.pd_gravity import PDGravityController
+from roboctl.controllers.joint.pid import PIDController, PIDGains
+from roboctl.controllers.joint.sliding_mode import SlidingModeController, SlidingModeGains
 from roboctl.errors import InvalidGains, UnknownName
 from roboctl.models.friction import JointFriction
 from roboctl.models.robot_model import RobotModel
@@ -75,9 +87,54 @@ def _pd_gravity(context: BuildContext) -> Controller:
     return PDGravityController(context.model, with_overrides(gains, context.gains))
 
 
+def _pid(context: BuildContext) -> Controller:
+    gains = with_overrides(PIDGains.defaults(context.model), context.gains)
+    return PIDController(context.model, gains, control_period=context.control_period)
+
+
+def _computed_torque(context: BuildContext) -> Controller:
+    gains = with_overrides(ComputedTorqueGains.defaults(context.model), context.gains)
+    return ComputedTorqueController(context.model, gains, friction=context.friction)
+
+
+def _sliding_mode(context: BuildContext) -> Controller:
+    gains = with_overrides(SlidingModeGains.defaults(context.model), context.gains)
+    return SlidingModeController(context.model, gains)
+
+
+def _adaptive(context: BuildContext) -> Controller:
+    # Payload adaptation: the arm's own parameters stay known, the tool load is learned.
+    gains = with_overrides(AdaptiveGains.defaults(context.model), context.gains)
+    return AdaptiveController(
+        context.model,
+        gains,
+        control_period=context.control_period,
+        adapted=AdaptedParameters.PAYLOAD,
+    )
+
+
+def _hinf(context: BuildContext) -> Controller:
+    # ωb = 20 rad/s PD inner loop + H∞ outer loop; one synthesis shared by all joints.
+    design = with_overrides(HInfinityDesign.defaults(context.model), context.gains)
+    return HInfinityController(context.model, design, control_period=context.control_period)
+
+
 CONTROLLERS: dict[str, ControllerEntry] = {
     entry.name: entry
-    for entry in (ControllerEntry("pd_gravity", "PD + gravity compensation", _pd_gravity),)
+    for entry in (
+        ControllerEntry("pid", "independent-joint PID with anti-windup", _pid),
+        ControllerEntry("pd_gravity", "PD + gravity compensation", _pd_gravity),
+        ControllerEntry(
+            "computed_torque", "computed torque (inverse dynamics, one RNEA)", _computed_torque
+        ),
+        ControllerEntry("sliding_mode", "sliding mode with a boundary layer", _sliding_mode),
+        ControllerEntry(
+            "adaptive", "Slotine–Li adaptive computed torque (payload parameters)", _adaptive
+        ),
+        ControllerEntry(
+            "hinf", "computed torque + PD inner loop + H∞ mixed-sensitivity outer loop", _hinf
+        ),
+    )
 }
 
 

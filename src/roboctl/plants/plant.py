@@ -5,7 +5,7 @@ from __future__ import annotations
 from typing import Protocol, runtime_checkable
 
 from roboctl._validation import ArrayLike
-from roboctl.types import RobotState, SensorReading
+from roboctl.types import FloatArray, RobotState, SensorReading
 
 #: A joint speed [rad/s] no arm reaches; beyond it a simulation has blown up.
 MAX_PLAUSIBLE_SPEED = 1e3
@@ -52,6 +52,11 @@ class Plant(Protocol):
             NonFiniteValue: If ``tau`` contains NaN or infinities (nothing is applied).
             SimulationDiverged: If the state becomes non-finite or unstable.
         """
+        ...
+
+    def tool_wrench(self) -> FloatArray:
+        """True wrench on the tool over the last step [N, N·m] (contact and external), world
+        axes, linear first; zero for plants without interaction (tests and metrics only)."""
         ...
 
     def ground_truth(self) -> RobotState:

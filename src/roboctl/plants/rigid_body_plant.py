@@ -125,6 +125,10 @@ class RigidBodyPlant:
         self._tau_applied = tau
         return self._read()
 
+    def tool_wrench(self) -> FloatArray:
+        """Zero: nothing touches the rigid-body plant."""
+        return np.zeros(6)
+
     def ground_truth(self) -> RobotState:
         """Exact state (tests and metrics only)."""
         # Each step makes new arrays, so handing these out is safe.

@@ -3,7 +3,7 @@
 from __future__ import annotations
 
 import json
-from dataclasses import dataclass, field, fields
+from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any
 
@@ -12,6 +12,7 @@ import numpy as np
 from roboctl.errors import RoboctlError
 from roboctl.types import FloatArray
 
+_EXTRA = "extra_"
 _SERIES = (
     "t",
     "q",
@@ -26,6 +27,10 @@ _SERIES = (
     "tau",
     "tau_applied",
     "compute_time",
+    "task_position_ref",
+    "task_rotation_ref",
+    "wrench",
+    "wrench_measured",
 )
 
 
@@ -48,6 +53,13 @@ class RunLog:
         tau: Commanded torques [N·m], (N, n).
         tau_applied: Torques the plant applied after its limits [N·m], (N, n).
         compute_time: Wall time of each ``Controller.compute`` call [s], (N,).
+        task_position_ref: Tool position reference [m], world, (N, 3); NaN for joint tasks.
+        task_rotation_ref: Tool orientation reference, row-major 3×3 rotation, (N, 9); NaN
+            for joint tasks.
+        wrench: True wrench on the tool [N, N·m], world axes, linear first, (N, 6).
+        wrench_measured: F/T sensor reading [N, N·m], (N, 6); NaN without a sensor.
+        extras: Series the controller chose to log (e.g. an adaptive law's parameter
+            estimates), by name, each with one row per tick.
         metadata: Run settings (robot, controller, periods, wall time, ...), JSON-serialisable.
     """
 
@@ -64,6 +76,11 @@ class RunLog:
     tau: FloatArray
     tau_applied: FloatArray
     compute_time: FloatArray
+    task_position_ref: FloatArray
+    task_rotation_ref: FloatArray
+    wrench: FloatArray
+    wrench_measured: FloatArray
+    extras: dict[str, FloatArray] = field(default_factory=dict)
     metadata: dict[str, Any] = field(default_factory=dict)
 
     @property
@@ -78,6 +95,11 @@ class RunLog:
         return result
 
     @property
+    def has_task(self) -> bool:
+        """Whether the run tracked a tool (task-space) reference."""
+        return bool(np.isfinite(self.task_position_ref).any())
+
+    @property
     def velocity_error(self) -> FloatArray:
         """Velocity the controller used minus the true velocity [rad/s], (N, n)."""
         result: FloatArray = self.v_estimated - self.v
@@ -89,6 +111,7 @@ class RunLog:
         if path.suffix != ".npz":
             path = path.with_suffix(path.suffix + ".npz")
         arrays = {name: getattr(self, name) for name in _SERIES}
+        arrays.update({_EXTRA + name: value for name, value in self.extras.items()})
         np.savez_compressed(path, metadata=np.array(json.dumps(self.metadata)), **arrays)
         return path
 
@@ -110,18 +133,24 @@ class RunLog:
                         f"{str(path)!r} is not a roboctl run log: it lacks {', '.join(missing)}"
                     )
                 arrays = {name: np.array(archive[name]) for name in _SERIES}
+                extras = {
+                    name[len(_EXTRA) :]: np.array(archive[name])
+                    for name in archive.files
+                    if name.startswith(_EXTRA)
+                }
                 metadata = json.loads(str(archive["metadata"]))
         except (OSError, ValueError) as e:
             raise RoboctlError(f"cannot read run log {str(path)!r}: {e}") from e
-        return cls(**arrays, metadata=metadata)
+        return cls(**arrays, extras=extras, metadata=metadata)
 
     def __eq__(self, other: object) -> bool:
         if not isinstance(other, RunLog):
             return NotImplemented
-        return self.metadata == other.metadata and all(
-            np.array_equal(getattr(self, f.name), getattr(other, f.name))
-            for f in fields(self)
-            if f.name != "metadata"
-        )
+        if self.metadata != other.metadata or self.extras.keys() != other.extras.keys():
+            return False
+        return all(
+            np.array_equal(getattr(self, name), getattr(other, name), equal_nan=True)
+            for name in _SERIES
+        ) and all(np.array_equal(self.extras[k], other.extras[k]) for k in self.extras)
 
     __hash__ = None  # type: ignore[assignment]

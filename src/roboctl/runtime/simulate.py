@@ -120,6 +120,15 @@ class ClosedLoop:
                 "v_ref", "a_ref", "tau", "tau_applied",
             )
         }  # fmt: skip
+        task_series = {
+            name: np.full((ticks, width), np.nan)
+            for name, width in (
+                ("task_position_ref", 3), ("task_rotation_ref", 9), ("wrench", 6),
+                ("wrench_measured", 6),
+            )
+        }  # fmt: skip
+        task_p_log, task_r_log = task_series["task_position_ref"], task_series["task_rotation_ref"]
+        wrench_log, wrench_m_log = task_series["wrench"], task_series["wrench_measured"]
         t_log = np.empty(ticks)
         compute_time = np.empty(ticks)
         q_log, v_log = series["q"], series["v"]
@@ -155,6 +164,13 @@ class ClosedLoop:
             vr_log[k] = ref.v
             ar_log[k] = ref.a
             tau_log[k] = command.tau
+            task = ref.task
+            if task is not None:
+                task_p_log[k] = task.pose.translation
+                task_r_log[k] = task.pose.rotation.ravel()
+            if reading.wrench is not None:
+                wrench_m_log[k] = reading.wrench
+            wrench_log[k] = plant.tool_wrench()
             reading = plant.step(command.tau, substeps)
             applied_log[k] = reading.tau_applied
         wall_time = clock() - wall_start
@@ -170,7 +186,7 @@ class ClosedLoop:
             "realtime_factor": ticks * period / wall_time if wall_time > 0 else float("inf"),
         }
         info.update(metadata or {})
-        return RunLog(t=t_log, compute_time=compute_time, metadata=info, **series)
+        return RunLog(t=t_log, compute_time=compute_time, metadata=info, **series, **task_series)
 
 
 def _measured_state(reading: SensorReading, pass_wrench: bool) -> RobotState:

@@ -1,0 +1,521 @@
+"""Adaptive computed-torque control (Slotine & Li, 1987) for any serial arm.
+
+The law, with ``e = q_d − q`` and a diagonal ``Λ``::
+
+    q̇_r = q̇_d + Λ e,   q̈_r = q̈_d + Λ ė,   s = ė + Λ e = q̇_r − q̇
+    τ   = Y(q, q̇, q̇_r, q̈_r) π̂ + armature ⊙ q̈_r + K_D s
+    π̂̇  = Γ (Yᵀ s − σ (π̂ − π̂₀)),  projected onto a box
+
+``Y π = M(q) q̈_r + C(q, q̇) q̇_r + g(q)`` with ``C`` the Christoffel-consistent Coriolis
+matrix. With ``σ = 0``, no projection active and true parameters ``π``, the function
+``V = ½ sᵀ M s + ½ π̃ᵀ Γ⁻¹ π̃`` (``π̃ = π̂ − π``) has ``V̇ = −sᵀ K_D s ≤ 0`` (``Ṁ − 2C`` is
+skew), so ``s → 0`` and hence ``e → 0``; the estimate converges to the truth only along a
+persistently exciting motion.
+
+The adapted vector ``θ`` need not be all of ``π``: a :class:`ParameterMap` writes
+``π = offset + basis θ``, which covers all ``10 n`` inertial parameters, a payload's 10
+parameters added to the known tool body, or a hand-picked base-parameter set such as
+Slotine & Li's ``a₁..a₄`` of the two-link arm.
+"""
+
+from __future__ import annotations
+
+import enum
+import math
+import weakref
+from dataclasses import dataclass
+from typing import ClassVar
+
+import numpy as np
+import pinocchio as pin
+
+from roboctl._validation import ArrayLike, as_vector
+from roboctl.controllers.controller import Capability
+from roboctl.errors import DimensionMismatch, InvalidGains
+from roboctl.models.robot_model import RobotModel
+from roboctl.types import FloatArray, Reference, RobotState, TorqueCommand
+
+#: Inertial parameters per body in Pinocchio's order ``[m, mc, I (6)]``.
+PARAMETERS_PER_BODY = 10
+
+#: Fastest quasi-static parameter-error rate [1/s] that AdaptiveGains.defaults aims for over
+#: its (deliberately strong) reference excitation; tuned on panda, where it gives Γ ≈ 2.
+_DEFAULT_ADAPTATION_RATE = 2000.0
+
+#: Rows of the estimate history allocated at first; the buffer doubles when it fills.
+_INITIAL_HISTORY_ROWS = 1024
+
+
+def slotine_li_regressor(
+    model: RobotModel, q: ArrayLike, v: ArrayLike, v_r: ArrayLike, a_r: ArrayLike
+) -> FloatArray:
+    """Slotine–Li regressor ``Y`` (n, 10 n) with ``Y π = M(q) a_r + C(q, v) v_r + g(q)``.
+
+    ``C`` is the Christoffel-consistent Coriolis matrix; ``π`` is
+    :meth:`RobotModel.dynamic_parameters`; the armature term ``armature ⊙ a_r`` is not in
+    ``Y`` (it is known). Built from three calls of Pinocchio's joint-torque regressor
+    ``Y_p(q, v, a)`` (polarisation of the Coriolis term; gravity enters once).
+
+    Args:
+        model: The robot model.
+        q: Joint positions [rad].
+        v: Joint velocities [rad/s].
+        v_r: Reference velocity ``q̇_r`` [rad/s].
+        a_r: Reference acceleration ``q̈_r`` [rad/s²].
+    """
+    n = model.dof
+    q = model.check_q(q)
+    v, v_r, a_r = model.check_v(v), model.check_v(v_r, "v_r"), model.check_v(a_r, "a_r")
+    data = _WORKSPACES.get(model)
+    if data is None:
+        data = _WORKSPACES[model] = model.pinocchio_model.createData()
+    return _regressor(model.pinocchio_model, data, q, v, v_r, a_r, np.zeros(n))
+
+
+#: One Pinocchio workspace per model for :func:`slotine_li_regressor` (creating one per call
+#: costs more than the regressor); entries go when their model does.
+_WORKSPACES: weakref.WeakKeyDictionary[RobotModel, pin.Data] = weakref.WeakKeyDictionary()
+
+
+def _regressor(
+    model: pin.Model,
+    data: pin.Data,
+    q: FloatArray,
+    v: FloatArray,
+    v_r: FloatArray,
+    a_r: FloatArray,
+    zeros: FloatArray,
+) -> FloatArray:
+    """The Slotine–Li regressor by polarisation of Pinocchio's torque regressor.
+
+    For the Christoffel ``C``, ``B(a, b) = C(q, a) b`` is a symmetric bilinear form and
+    ``B(w, w)`` is the Coriolis/centrifugal torque, so
+    ``C(q, v) v_r = ¼ [B(v + v_r, v + v_r) − B(v − v_r, v − v_r)]``. Pinocchio's
+    ``Y_p(q, w, 0) π = B(w, w) + g``: the gravity columns cancel in the difference and come
+    back once from ``Y_p(q, 0, a_r) π = M a_r + g``.
+    """
+    regress = pin.computeJointTorqueRegressor
+    # Each call returns a fresh array (Pinocchio copies out of Data), so in-place is safe.
+    Y: FloatArray = regress(model, data, q, v + v_r, zeros)
+    Y -= regress(model, data, q, v - v_r, zeros)
+    Y *= 0.25
+    Y += regress(model, data, q, zeros, a_r)
+    return Y
+
+
+class AdaptedParameters(enum.Enum):
+    """Which inertial parameters an :class:`AdaptiveController` estimates."""
+
+    ALL = enum.auto()
+    """All ``10 n`` inertial parameters ``π`` (none known); ``θ = π``."""
+    PAYLOAD = enum.auto()
+    """The 10 inertial parameters of an unknown payload on the body carrying the tool frame,
+    in that body's joint frame (``[m, m c, I about the joint origin]``), added to the nominal
+    parameters, which are known: ``π = π_nominal + S θ``."""
+
+
+@dataclass(frozen=True)
+class ParameterMap:
+    """The adapted parameters ``θ`` (p,) as an affine map of the inertial parameters:
+    ``π = offset + basis θ``.
+
+    Attributes:
+        offset: Known part of ``π`` (10 n,) [kg, kg·m, kg·m²].
+        basis: Matrix (10 n, p) that spreads ``θ`` over ``π``.
+    """
+
+    offset: FloatArray
+    basis: FloatArray
+
+    def __post_init__(self) -> None:
+        offset = np.asarray(self.offset, dtype=float)
+        basis = np.asarray(self.basis, dtype=float)
+        if offset.ndim != 1 or offset.size % PARAMETERS_PER_BODY:
+            raise ValueError(
+                f"ParameterMap offset must have 10 entries per body, got shape {offset.shape}"
+            )
+        if basis.ndim != 2 or basis.shape[0] != offset.size or basis.shape[1] == 0:
+            raise ValueError(
+                f"ParameterMap basis must have shape ({offset.size}, p) with p ≥ 1 to match "
+                f"the offset, got {basis.shape}"
+            )
+        if not (np.isfinite(offset).all() and np.isfinite(basis).all()):
+            raise ValueError("ParameterMap offset and basis must be finite")
+        object.__setattr__(self, "offset", offset)
+        object.__setattr__(self, "basis", basis)
+
+    @property
+    def size(self) -> int:
+        """Number ``p`` of adapted parameters."""
+        return int(self.basis.shape[1])
+
+    @classmethod
+    def of(cls, model: RobotModel, adapted: AdaptedParameters) -> ParameterMap:
+        """The map for one of the standard choices of :class:`AdaptedParameters`."""
+        count = PARAMETERS_PER_BODY * model.dof
+        if adapted is AdaptedParameters.ALL:
+            return cls(offset=np.zeros(count), basis=np.eye(count))
+        columns = _payload_columns(model)
+        basis = np.zeros((count, PARAMETERS_PER_BODY))
+        basis[columns, :] = np.eye(PARAMETERS_PER_BODY)
+        return cls(offset=model.dynamic_parameters(), basis=basis)
+
+
+def _payload_columns(model: RobotModel) -> slice:
+    """Columns of ``π`` of the body that carries the tool frame."""
+    joint = model.pinocchio_model.frames[model.frame_id(model.tool_frame)].parentJoint
+    start = PARAMETERS_PER_BODY * (joint - 1)
+    return slice(start, start + PARAMETERS_PER_BODY)
+
+
+@dataclass(frozen=True, kw_only=True)
+class AdaptiveGains:
+    """Gains of the Slotine–Li adaptive law.
+
+    Attributes:
+        bandwidth: ``Λ`` per joint [1/s], positive: the sliding variable ``s = ė + Λ e``
+            makes ``e`` a first-order filter of ``s`` with this bandwidth.
+        damping: ``K_D`` per joint [N·m·s/rad], positive: the feedback on ``s``.
+        adaptation_gain: ``Γ``, non-negative: a scalar, one entry per adapted parameter, or a
+            symmetric positive semi-definite (p, p) matrix; units [parameter unit² / J], so
+            that ``½ π̃ᵀ Γ⁻¹ π̃`` is an energy. Zero turns adaptation off.
+    """
+
+    bandwidth: FloatArray
+    damping: FloatArray
+    adaptation_gain: FloatArray
+
+    def __post_init__(self) -> None:
+        bandwidth = _positive_vector("bandwidth", self.bandwidth)
+        damping = _positive_vector("damping", self.damping)
+        gamma = np.asarray(self.adaptation_gain, dtype=float)
+        if gamma.ndim > 2 or (gamma.ndim == 2 and gamma.shape[0] != gamma.shape[1]):
+            raise InvalidGains(
+                "adaptation_gain",
+                f"must be a scalar, a vector or a square matrix, got shape {gamma.shape}",
+            )
+        if not np.isfinite(gamma).all():
+            raise InvalidGains("adaptation_gain", "must be finite")
+        if gamma.ndim < 2 and (gamma < 0).any():
+            raise InvalidGains("adaptation_gain", f"must be non-negative, got {gamma.tolist()}")
+        if gamma.ndim == 2:
+            if not np.allclose(gamma, gamma.T, rtol=1e-12, atol=0.0):
+                raise InvalidGains("adaptation_gain", "matrix must be symmetric")
+            smallest = float(np.linalg.eigvalsh(gamma)[0])
+            if smallest < -1e-12 * max(float(np.abs(gamma).max()), 1e-300):
+                raise InvalidGains(
+                    "adaptation_gain",
+                    f"matrix must be positive semi-definite, smallest eigenvalue {smallest:.3g}",
+                )
+        object.__setattr__(self, "bandwidth", bandwidth)
+        object.__setattr__(self, "damping", damping)
+        object.__setattr__(self, "adaptation_gain", np.atleast_1d(gamma))
+
+    def for_robot(self, dof: int, parameters: int) -> AdaptiveGains:
+        """The gains broadcast to ``dof`` joints and ``parameters`` adapted parameters;
+        InvalidGains naming the field that does not fit."""
+        for name in ("bandwidth", "damping"):
+            size = getattr(self, name).size
+            if size not in (1, dof):
+                raise InvalidGains(name, f"has {size} entries for a robot with {dof} joints")
+        gamma = self.adaptation_gain
+        if gamma.ndim == 1 and gamma.size not in (1, parameters):
+            raise InvalidGains(
+                "adaptation_gain", f"has {gamma.size} entries for {parameters} adapted parameters"
+            )
+        if gamma.ndim == 2 and gamma.shape[0] != parameters:
+            raise InvalidGains(
+                "adaptation_gain",
+                f"is {gamma.shape[0]}×{gamma.shape[0]} for {parameters} adapted parameters",
+            )
+        return AdaptiveGains(
+            bandwidth=np.broadcast_to(self.bandwidth, dof).copy(),
+            damping=np.broadcast_to(self.damping, dof).copy(),
+            adaptation_gain=gamma if gamma.ndim == 2 else np.broadcast_to(gamma, parameters),
+        )
+
+    @classmethod
+    def defaults(
+        cls,
+        model: RobotModel,
+        *,
+        bandwidth: float = 10.0,
+        adaptation_gain: float | None = None,
+        q: ArrayLike | None = None,
+    ) -> AdaptiveGains:
+        """``Λ = bandwidth``, ``K_D = 2 Λ Mᵢᵢ`` and a scalar ``Γ``.
+
+        With exact parameters, each joint taken alone obeys ``Mᵢᵢ ṡ = −K_D s``: ``s`` decays
+        at twice the bandwidth at which ``e`` follows ``s``, so the error response is
+        well damped. ``Mᵢᵢ`` is the mass-matrix diagonal at ``q`` (default: home).
+
+        The default ``Γ = γ I`` is scaled to the arm: ``γ = 2000 / λ_max(Σ_k Y_kᵀ K_D⁻¹ Y_k)``
+        over a reference excitation (gravity at ``q``, and a 1 rad/s² acceleration of each
+        joint), so the quasi-static parameter-error dynamics ``θ̃̇ = −Γ Yᵀ K_D⁻¹ Y θ̃`` have
+        the same fastest rate on every robot (it gives panda ``γ ≈ 2``).
+
+        Args:
+            model: The robot model.
+            bandwidth: ``Λ`` [1/s] for every joint.
+            adaptation_gain: ``Γ`` for every adapted parameter; default: scaled as above.
+            q: Configuration [rad] whose inertia and gravity set the scales.
+        """
+        if not (math.isfinite(bandwidth) and bandwidth > 0):
+            raise InvalidGains("bandwidth", f"must be positive, got {bandwidth}")
+        q = model.home if q is None else model.check_q(q)
+        damping = 2.0 * bandwidth * np.diag(model.mass_matrix(q))
+        if adaptation_gain is None:
+            n = model.dof
+            zeros = np.zeros(n)
+            excitation = [slotine_li_regressor(model, q, zeros, zeros, zeros)]
+            excitation += [slotine_li_regressor(model, q, zeros, zeros, a) for a in np.eye(n)]
+            normal = sum(Y.T @ (Y / damping[:, None]) for Y in excitation)
+            adaptation_gain = _DEFAULT_ADAPTATION_RATE / float(np.linalg.eigvalsh(normal)[-1])
+        return cls(
+            bandwidth=np.full(model.dof, float(bandwidth)),
+            damping=damping,
+            adaptation_gain=np.asarray(adaptation_gain, dtype=float),
+        )
+
+
+def _positive_vector(field: str, value: ArrayLike) -> FloatArray:
+    array = np.atleast_1d(np.asarray(value, dtype=float))
+    if array.ndim != 1 or array.size == 0:
+        raise InvalidGains(field, f"must be a scalar or a 1-D array, got shape {array.shape}")
+    if not np.isfinite(array).all():
+        raise InvalidGains(field, f"must be finite, got {array.tolist()}")
+    if not (array > 0).all():
+        raise InvalidGains(field, f"must be positive, got {array.tolist()}")
+    return array
+
+
+class AdaptiveController:
+    """Slotine–Li adaptive computed torque (see the module docstring for the law).
+
+    The estimate ``θ̂`` is integrated by explicit Euler at ``control_period``: each
+    :meth:`compute` returns the torque for the current ``θ̂`` and then advances it.
+
+    The Lyapunov argument is for continuous time. Sampled at period ``h``, the term
+    ``M̂ Λ ė`` inside ``Y θ̂`` acts as velocity feedback, so each joint needs
+    ``h (K_Dᵢᵢ + Λᵢ M̂ᵢᵢ) / Mᵢᵢ`` well below 2: an estimate that inflates the inertia of a
+    light joint (a wrist with no armature) destabilises the loop long before the theory
+    says so. Bound the inertia parameters (``lower_bound``/``upper_bound``) on such arms.
+
+    Args:
+        model: The model; its nominal parameters seed ``θ̂(0)`` and the known part of ``π``.
+        gains: ``Λ``, ``K_D`` and ``Γ``.
+        control_period: Time between :meth:`compute` calls [s].
+        adapted: Which parameters adapt: an :class:`AdaptedParameters` choice or any
+            :class:`ParameterMap`.
+        initial_estimate: ``θ̂(0)`` (p,); default: the least-squares fit of the model's
+            nominal ``π`` (``π`` itself for ALL, zero payload for PAYLOAD).
+        lower_bound: Box projection ``θ̂ ≥ lower_bound`` (scalar or (p,), ``-inf`` for
+            none). Clipping each entry is the ``Γ⁻¹``-metric projection (which keeps ``V̇ ≤
+            −sᵀ K_D s``) only for a diagonal ``Γ``, so bounds with a full ``Γ`` are refused.
+        upper_bound: Box projection ``θ̂ ≤ upper_bound`` (``inf`` for none).
+        leakage: ``σ ≥ 0`` of the σ-modification ``−Γ σ (θ̂ − θ̂(0))``, which pulls the
+            estimate back towards its prior and keeps it bounded under noise or unmodelled
+            dynamics, at the price of a small bias; units [W / parameter unit²].
+        keep_history: Record ``θ̂`` at every tick in :attr:`estimate_history` (``8 p`` bytes
+            per tick: turn off for long runs).
+    """
+
+    requires: ClassVar[Capability] = Capability.MODEL
+
+    def __init__(
+        self,
+        model: RobotModel,
+        gains: AdaptiveGains,
+        *,
+        control_period: float,
+        adapted: AdaptedParameters | ParameterMap = AdaptedParameters.ALL,
+        initial_estimate: ArrayLike | None = None,
+        lower_bound: ArrayLike | None = None,
+        upper_bound: ArrayLike | None = None,
+        leakage: float = 0.0,
+        keep_history: bool = True,
+    ) -> None:
+        if not (math.isfinite(control_period) and control_period > 0):
+            raise ValueError(
+                f"control_period must be a positive number of seconds, got {control_period}"
+            )
+        if not (math.isfinite(leakage) and leakage >= 0):
+            raise ValueError(f"leakage σ must be finite and non-negative, got {leakage}")
+        n = model.dof
+        self.model = model
+        self.adapted = adapted
+        self.parameter_map = (
+            adapted if isinstance(adapted, ParameterMap) else ParameterMap.of(model, adapted)
+        )
+        if self.parameter_map.offset.size != PARAMETERS_PER_BODY * n:
+            raise ValueError(
+                f"the ParameterMap is for {self.parameter_map.offset.size // PARAMETERS_PER_BODY} "
+                f"bodies but {model.name!r} has {n}; build the map for this robot"
+            )
+        p = self.parameter_map.size
+        self.gains = gains.for_robot(n, p)
+        self.control_period = float(control_period)
+        self.leakage = float(leakage)
+        self.keep_history = keep_history
+
+        if initial_estimate is None:
+            nominal = model.dynamic_parameters() - self.parameter_map.offset
+            initial = np.linalg.lstsq(self.parameter_map.basis, nominal, rcond=None)[0]
+        else:
+            initial = as_vector("initial_estimate", initial_estimate, p).copy()
+        self._initial: FloatArray = np.asarray(initial, dtype=float)
+        self._lower, self._upper = _bounds(lower_bound, upper_bound, p)
+        self._bounded = bool(np.isfinite(self._lower).any() or np.isfinite(self._upper).any())
+        if self._bounded and self.gains.adaptation_gain.ndim == 2:
+            raise ValueError(
+                "box bounds need a diagonal adaptation_gain (clipping is the Γ⁻¹-metric "
+                "projection only then); pass Γ as a vector or drop the bounds"
+            )
+        if self._bounded and not ((self._lower <= initial) & (initial <= self._upper)).all():
+            raise ValueError(
+                "initial_estimate lies outside [lower_bound, upper_bound]; start inside the set"
+            )
+
+        # Hot-path constants.
+        self._pin_model = model.pinocchio_model
+        self._pin_data = self._pin_model.createData()
+        self._zeros = np.zeros(n)
+        self._armature = model.armature
+        self._has_armature = bool(self._armature.any())
+        self._lambda = self.gains.bandwidth
+        self._kd = self.gains.damping
+        gamma = self.gains.adaptation_gain
+        self._step_gain = self.control_period * gamma  # h Γ, vector or matrix
+        self._gamma_is_matrix = gamma.ndim == 2
+        # The three ParameterMap shapes worth a fast path: identity, a column block, general.
+        self._columns: slice | None = None
+        self._basis: FloatArray | None = None
+        if adapted is AdaptedParameters.PAYLOAD:
+            self._columns = _payload_columns(model)
+        elif adapted is not AdaptedParameters.ALL:
+            self._basis = self.parameter_map.basis
+        self._offset = self.parameter_map.offset
+        self._has_offset = bool(self._offset.any())
+
+        self._estimate: FloatArray = self._initial.copy()
+        self._history = np.empty((_INITIAL_HISTORY_ROWS if keep_history else 0, p))
+        self._history_rows = 0
+
+    # ---------------------------------------------------------------------- introspection
+
+    @property
+    def dof(self) -> int:
+        """Number of joints."""
+        return self.model.dof
+
+    @property
+    def parameter_count(self) -> int:
+        """Number ``p`` of adapted parameters."""
+        return self.parameter_map.size
+
+    @property
+    def initial_estimate(self) -> FloatArray:
+        """``θ̂(0)`` (p,), the value :meth:`reset` restores and σ-modification pulls towards."""
+        return self._initial.copy()
+
+    @property
+    def parameter_estimate(self) -> FloatArray:
+        """Current estimate ``θ̂`` (p,) of the adapted parameters (for PAYLOAD: the payload's
+        ``[m, m c, I]`` in the tool body's joint frame, so ``[0]`` is its mass [kg])."""
+        return self._estimate.copy()
+
+    @property
+    def dynamic_parameter_estimate(self) -> FloatArray:
+        """Current estimate of all inertial parameters ``π̂ = offset + basis θ̂`` (10 n,)."""
+        result: FloatArray = self._offset + self.parameter_map.basis @ self._estimate
+        return result
+
+    def logged_series(self) -> dict[str, FloatArray]:
+        """Series for the run log: ``parameter_estimate`` (one row of θ̂ per tick)."""
+        return {"parameter_estimate": self.estimate_history}
+
+    @property
+    def estimate_history(self) -> FloatArray:
+        """``θ̂`` used by each :meth:`compute` call since the last reset, (ticks, p); row
+        ``k`` matches row ``k`` of the RunLog of a run. Empty unless ``keep_history``."""
+        return self._history[: self._history_rows].copy()
+
+    def sliding_variable(self, state: RobotState, ref: Reference) -> FloatArray:
+        """``s = ė + Λ e`` [rad/s], the quantity the law drives to zero."""
+        result: FloatArray = (ref.v - state.v) + self._lambda * (ref.q - state.q)
+        return result
+
+    # --------------------------------------------------------------------------- control
+
+    def reset(self, state: RobotState) -> None:
+        """Check the state fits the model, restore ``θ̂(0)`` and clear the history."""
+        self.model.check_q(state.q)
+        self.model.check_v(state.v)
+        self._estimate = self._initial.copy()
+        self._history_rows = 0
+
+    def compute(self, state: RobotState, ref: Reference) -> TorqueCommand:
+        """Joint torques [N·m] for this tick; then ``θ̂`` advances by one control period."""
+        q, v = state.q, state.v
+        lam = self._lambda
+        e = ref.q - q
+        de = ref.v - v
+        v_r = ref.v + lam * e
+        a_r = ref.a + lam * de
+        s = de + lam * e
+        Y = _regressor(self._pin_model, self._pin_data, q, v, v_r, a_r, self._zeros)
+        if self._columns is not None:
+            Y_adapted = Y[:, self._columns]
+        elif self._basis is not None:
+            Y_adapted = Y @ self._basis
+        else:
+            Y_adapted = Y
+        estimate = self._estimate
+        tau = Y_adapted @ estimate
+        if self._has_offset:
+            tau += Y @ self._offset
+        if self._has_armature:
+            tau += self._armature * a_r
+        tau += self._kd * s
+
+        if self.keep_history:
+            self._record(estimate)
+        gradient = Y_adapted.T @ s
+        if self.leakage:
+            gradient -= self.leakage * (estimate - self._initial)
+        if self._gamma_is_matrix:
+            estimate = estimate + self._step_gain @ gradient
+        else:
+            estimate = estimate + self._step_gain * gradient
+        if self._bounded:
+            estimate = np.minimum(np.maximum(estimate, self._lower), self._upper)
+        self._estimate = estimate
+        return TorqueCommand(tau)
+
+    def _record(self, estimate: FloatArray) -> None:
+        rows = self._history_rows
+        if rows == self._history.shape[0]:
+            grown = np.empty((max(2 * rows, _INITIAL_HISTORY_ROWS), self._history.shape[1]))
+            grown[:rows] = self._history
+            self._history = grown
+        self._history[rows] = estimate
+        self._history_rows = rows + 1
+
+
+def _bounds(
+    lower: ArrayLike | None, upper: ArrayLike | None, p: int
+) -> tuple[FloatArray, FloatArray]:
+    """Box bounds as two (p,) vectors; infinities allowed, NaN and crossed bounds refused."""
+    result = []
+    for name, value, default in (("lower_bound", lower, -np.inf), ("upper_bound", upper, np.inf)):
+        array = np.full(p, default) if value is None else np.asarray(value, dtype=float)
+        if array.ndim == 0:
+            array = np.full(p, float(array))
+        if array.shape != (p,):
+            raise DimensionMismatch(name, (p,), array.shape)
+        if np.isnan(array).any():
+            raise ValueError(f"{name} has NaN entries; use ±inf for an unbounded parameter")
+        result.append(array)
+    if (result[0] > result[1]).any():
+        raise ValueError("lower_bound exceeds upper_bound somewhere; swap or widen them")
+    return result[0], result[1]

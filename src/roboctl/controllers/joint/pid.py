@@ -1,0 +1,231 @@
+"""Independent-joint PID control with derivative on measurement and anti-windup."""
+
+from __future__ import annotations
+
+import enum
+import math
+from dataclasses import dataclass
+from typing import ClassVar
+
+import numpy as np
+
+from roboctl.controllers.controller import Capability
+from roboctl.controllers.gains import (
+    _broadcast_fields,
+    _gain_vector,
+    _inertia_diagonal,
+    _matching_sizes,
+    _positive_number,
+)
+from roboctl.errors import InvalidGains
+from roboctl.models.robot_model import RobotModel
+from roboctl.types import FloatArray, Reference, RobotState, TorqueCommand
+
+_FIELDS = ("kp", "ki", "kd", "derivative_time_constant", "tracking_gain")
+
+
+class AntiWindup(enum.Enum):
+    """What the PID integral does while the output torque is saturated."""
+
+    NONE = "none"
+    """Integrate regardless (windup: for comparison only)."""
+    CLAMPING = "clamping"
+    """Conditional integration: hold the integral of a joint whose output is saturated and
+    whose error would drive it further into saturation."""
+    BACK_CALCULATION = "back_calculation"
+    """Bleed the integral by ``Kt (τ_sat − τ_unsat)`` (Åström & Hägglund's tracking)."""
+
+
+@dataclass(frozen=True, kw_only=True)
+class PIDGains:
+    """Per-joint PID gains (a scalar is used for every joint).
+
+    Attributes:
+        kp: Proportional gain [N·m/rad], positive.
+        ki: Integral gain [N·m/(rad·s)], non-negative (0 gives PD).
+        kd: Derivative gain on the measured velocity [N·m·s/rad], non-negative.
+        derivative_time_constant: ``Tf`` [s] of the first-order low-pass on the measured
+            velocity, non-negative (0: no filter).
+        tracking_gain: ``Kt`` [1/s] of back-calculation anti-windup, non-negative; only
+            :attr:`AntiWindup.BACK_CALCULATION` uses it, and needs it positive.
+    """
+
+    kp: FloatArray
+    ki: FloatArray
+    kd: FloatArray
+    derivative_time_constant: FloatArray
+    tracking_gain: FloatArray
+
+    def __post_init__(self) -> None:
+        vectors = {
+            name: _gain_vector(name, getattr(self, name), allow_zero=name != "kp")
+            for name in _FIELDS
+        }
+        _matching_sizes(vectors)
+        for name, vector in vectors.items():
+            object.__setattr__(self, name, vector)
+
+    def for_dof(self, dof: int) -> PIDGains:
+        """The gains broadcast to ``dof`` joints; InvalidGains if they do not fit."""
+        return PIDGains(**_broadcast_fields(self, _FIELDS, dof))
+
+    @classmethod
+    def defaults(
+        cls, model: RobotModel, *, natural_frequency: float = 20.0, q: FloatArray | None = None
+    ) -> PIDGains:
+        """Gains that place the three closed-loop poles of each joint, taken alone with
+        inertia ``Mii`` (mass-matrix diagonal at ``q``, default home), at ``−ω``:
+        ``Mii s³ + Kd s² + Kp s + Ki = Mii (s + ω)³``, so ``Kp = 3ω² Mii``, ``Ki = ω³ Mii``,
+        ``Kd = 3ω Mii``. The velocity filter sits 25× above, ``Tf = 1/(25ω)`` (2 ms at the
+        default ω = 20 rad/s, a few degrees of phase at crossover), and back-calculation
+        tracks with ``Kt = 1/√(Ti·Td) = ω/√3`` (Åström & Hägglund's rule). At 1 kHz,
+        ``Kd dt / Mii = 0.06``: far from the sampling limit.
+
+        Args:
+            model: The robot (its inertia sets the torque scale).
+            natural_frequency: ``ω`` [rad/s].
+            q: Configuration [rad] whose inertia sets the scale.
+        """
+        omega = _positive_number("natural_frequency", natural_frequency)
+        inertia = _inertia_diagonal(model, q)
+        return cls(
+            kp=3.0 * omega**2 * inertia,
+            ki=omega**3 * inertia,
+            kd=3.0 * omega * inertia,
+            derivative_time_constant=np.full(model.dof, 1.0 / (25.0 * omega)),
+            tracking_gain=np.full(model.dof, omega / math.sqrt(3.0)),
+        )
+
+
+class PIDController:
+    """Independent-joint PID: ``τ = sat(Kp e + I − Kd q̇_f)``, ``e = q_ref − q``, ``İ = Ki e``.
+
+    * Derivative on measurement: the damping acts on the low-pass filtered measured velocity
+      ``q̇_f`` (``Tf q̇_f' = q̇ − q̇_f``, discretised exactly for the control period), not on
+      ``ė``, so a setpoint step gives no derivative kick.
+    * Output saturation at the model's torque limits ``±model.limits.torque_max``.
+    * Anti-windup by :class:`AntiWindup`. The integral is kept as a torque [N·m] and updated
+      after the output, by forward Euler: ``I ← I + dt (Ki e + Kt (τ − u))`` for
+      back-calculation, with ``u`` the unsaturated and ``τ`` the saturated output.
+
+    No dynamics model is used (``requires`` is NONE): the integral removes constant loads such
+    as gravity at a setpoint. The model only gives the joint count and torque limits.
+
+    Args:
+        model: The robot (joint count and torque limits).
+        gains: Per-joint gains.
+        control_period: Time between calls to :meth:`compute` [s].
+        anti_windup: Integral behaviour under saturation.
+
+    Raises:
+        InvalidGains: For gains that do not fit the robot, or a zero tracking gain with
+            back-calculation on a joint with integral action.
+        ValueError: For a control period that is not a positive number of seconds.
+    """
+
+    requires: ClassVar[Capability] = Capability.NONE
+
+    def __init__(
+        self,
+        model: RobotModel,
+        gains: PIDGains,
+        *,
+        control_period: float,
+        anti_windup: AntiWindup = AntiWindup.BACK_CALCULATION,
+    ) -> None:
+        period = _positive_period(control_period)
+        if not isinstance(anti_windup, AntiWindup):
+            raise TypeError(
+                f"anti_windup must be an AntiWindup member, got {anti_windup!r}; "
+                f"choose one of {', '.join(m.name for m in AntiWindup)}"
+            )
+        self.model = model
+        self.gains = gains.for_dof(model.dof)
+        untracked = (self.gains.tracking_gain == 0) & (self.gains.ki > 0)
+        if anti_windup is AntiWindup.BACK_CALCULATION and untracked.any():
+            raise InvalidGains(
+                "tracking_gain",
+                "must be positive for back-calculation anti-windup on every joint with "
+                f"integral action, got {self.gains.tracking_gain.tolist()}; raise it or choose "
+                "AntiWindup.CLAMPING, which needs none",
+            )
+        self.control_period = period
+        self.anti_windup = anti_windup
+        dt = self.control_period
+        self._kp = self.gains.kp
+        self._kd = self.gains.kd
+        self._ki_dt = self.gains.ki * dt
+        # A joint without integral action (Ki = 0, PD) has no integrator to bleed: tracking it
+        # would leave a stray offset behind after a saturation.
+        self._kt_dt = np.where(self.gains.ki > 0, self.gains.tracking_gain * dt, 0.0)
+        tf = self.gains.derivative_time_constant
+        # Exact discretisation of Tf q̇_f' = q̇ − q̇_f over one period; Tf = 0 gives α = 1.
+        # (exact for a velocity held over the period, as the plant's sample is).
+        self._alpha = np.where(tf > 0, -np.expm1(-dt / np.where(tf > 0, tf, 1.0)), 1.0)
+        self._tau_max = model.limits.torque_max.copy()
+        self._tau_min = -self._tau_max
+        self._integral = np.zeros(model.dof)
+        self._v_filtered = np.zeros(model.dof)
+        self._integrate = {
+            AntiWindup.NONE: self._integrate_always,
+            AntiWindup.CLAMPING: self._integrate_conditionally,
+            AntiWindup.BACK_CALCULATION: self._integrate_with_tracking,
+        }[anti_windup]
+
+    @property
+    def dof(self) -> int:
+        """Number of joints."""
+        return self.model.dof
+
+    @property
+    def integral(self) -> FloatArray:
+        """The integral term ``I`` [N·m] (a copy)."""
+        return self._integral.copy()
+
+    def reset(self, state: RobotState) -> None:
+        """Zero the integral and start the velocity filter at ``state.v`` (no transient)."""
+        self.model.check_q(state.q)
+        v = self.model.check_v(state.v)
+        self._integral = np.zeros(self.model.dof)
+        self._v_filtered = np.array(v, dtype=float)
+
+    def compute(self, state: RobotState, ref: Reference) -> TorqueCommand:
+        """Joint torques [N·m], saturated at the torque limits."""
+        e = ref.q - state.q
+        v_f = self._v_filtered
+        v_f += self._alpha * (state.v - v_f)
+        u = self._kp * e
+        u += self._integral
+        u -= self._kd * v_f
+        tau = np.minimum(np.maximum(u, self._tau_min), self._tau_max)
+        self._integrate(e, u, tau)
+        return TorqueCommand(tau)
+
+    # The integral updates, one per AntiWindup variant, chosen once at construction.
+
+    def _integrate_always(self, e: FloatArray, u: FloatArray, tau: FloatArray) -> None:
+        self._integral += self._ki_dt * e
+
+    def _integrate_conditionally(self, e: FloatArray, u: FloatArray, tau: FloatArray) -> None:
+        increment = self._ki_dt * e
+        # Frozen where saturated and the increment has the output's sign (Ki ≥ 0, so e's).
+        increment[(u != tau) & (e * u > 0)] = 0.0
+        self._integral += increment
+
+    def _integrate_with_tracking(self, e: FloatArray, u: FloatArray, tau: FloatArray) -> None:
+        increment = self._ki_dt * e
+        increment += self._kt_dt * (tau - u)
+        self._integral += increment
+
+
+def _positive_period(control_period: float) -> float:
+    try:
+        period = float(control_period)
+    except (TypeError, ValueError):
+        period = math.nan
+    if not (math.isfinite(period) and period > 0):
+        raise ValueError(
+            f"control_period must be a positive number of seconds, got {control_period!r}; "
+            "pass the period the controller is run at, e.g. 1e-3 for 1 kHz"
+        )
+    return period
