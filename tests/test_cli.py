@@ -107,9 +107,9 @@ def test_run_table_shows_units(capsys):
     ("args", "message"),
     [
         (["run", "--robot", "pnda"], "unknown robot 'pnda'; known: iiwa14, panda, planar2, ur5"),
-        (["run", "--controller", "pdi"], "unknown controller 'pdi'; known: adaptive, "),
+        (["run", "--controller", "pdi"], "unknown controller 'pdi'; did you mean 'pid'?"),
         (["run", "--robot", "/no/such/arm.urdf"], "does not exist"),
-        (["run", "--duration", "-1"], "duration must be a positive"),
+        (["run", "--duration", "-1"], "duration: must be positive, got -1.0"),
         (["run", "--control-period", "0.0015"], "not an integer multiple"),
     ],
 )
@@ -141,8 +141,8 @@ def test_run_with_a_velocity_estimator_reports_its_error(capsys):
 
 
 def test_encoder_options_are_validated(capsys):
-    assert main(["run", "--encoder-counts", "0", "--velocity-estimator", "kalman"]) == 2
-    assert "counts_per_rev must be positive" in capsys.readouterr().err
+    assert main(["run", "--encoder-counts", "-5", "--velocity-estimator", "kalman"]) == 2
+    assert "sensors.encoder_counts: must be non-negative, got -5" in capsys.readouterr().err
 
 
 def test_gains_can_be_overridden_by_name_and_typos_are_refused(capsys):
@@ -166,3 +166,50 @@ def test_plant_side_model_error_degrades_pd_gravity_the_same_on_both_plants(caps
     perturbed = json.loads(capsys.readouterr().out)
     assert perturbed["final_joint_error_rad"] > 100 * nominal["final_joint_error_rad"]
     assert perturbed["final_joint_error_rad"] > 1e-2
+
+
+@pytest.mark.parametrize(
+    "trajectory", ["quintic", "trapezoid", "minjerk", "spline", "sine", "fourier"]
+)
+def test_every_joint_trajectory_runs_from_the_cli(capsys, trajectory):
+    assert main(["run", "--robot", "panda", "--duration", "2", "--trajectory", trajectory,
+                 "--json"]) == 0  # fmt: skip
+    result = json.loads(capsys.readouterr().out)
+    # PD + gravity follows each of these gentle references to within a few milliradians.
+    assert result["max_joint_error_rad"] < 0.02
+
+
+def test_ilc_reports_one_error_per_trial_and_learns(capsys):
+    assert main(["run", "--controller", "ilc", "--trials", "4", "--duration", "1.5",
+                 "--mass-scale", "1.2", "--json"]) == 0  # fmt: skip
+    result = json.loads(capsys.readouterr().out)
+    errors = result["trial_rms_joint_error_rad"]
+    assert len(errors) == 4
+    assert all(later < earlier for earlier, later in zip(errors, errors[1:], strict=False))
+    assert result["rms_joint_error_rad"] == pytest.approx(errors[-1])
+
+
+def test_press_task_reports_force_and_cartesian_metrics(capsys):
+    assert main(["run", "--controller", "hybrid", "--task", "press", "--duration", "4",
+                 "--force-n", "8", "--wall-stiffness", "1e5", "--ft-noise", "0.2",
+                 "--json"]) == 0  # fmt: skip
+    result = json.loads(capsys.readouterr().out)
+    for key in ("rms_cartesian_error_mm", "max_cartesian_error_mm", "rms_orientation_error_deg",
+                "rms_force_error_n", "max_force_n"):  # fmt: skip
+        assert key in result
+    assert result["rms_force_error_n"] < 0.5
+    assert 8.0 <= result["max_force_n"] < 16.0
+    assert "rms_joint_error_rad" not in result  # joint errors would be against the posture
+
+
+@pytest.mark.parametrize(
+    ("args", "message"),
+    [
+        (["run", "--controller", "pid", "--task", "line"], "needs a task-space law"),
+        (["run", "--controller", "hybrid"], "reference.task: 'hybrid' tracks a tool reference"),
+        (["run", "--trials", "3"], "controller.trials: 3 trials need name = 'ilc'"),
+    ],
+)
+def test_controller_and_task_must_match(capsys, args, message):
+    assert main(args) == 2
+    assert message in capsys.readouterr().err

@@ -5,8 +5,10 @@ from __future__ import annotations
 import argparse
 import json
 import sys
-from collections.abc import Sequence
+from collections.abc import Mapping, Sequence
+from typing import Any
 
+import tomllib
 from rich.console import Console
 from rich.markup import escape
 from rich.table import Table
@@ -14,14 +16,39 @@ from rich.table import Table
 from roboctl.controllers.registry import CONTROLLERS
 from roboctl.errors import RoboctlError
 from roboctl.experiments.joint_motion import (
-    JointMotionRun,
+    JointTrajectoryKind,
     PlantKind,
     VelocityEstimatorKind,
     demo_run,
 )
-from roboctl.experiments.metrics import RunSummary, summarize
+from roboctl.experiments.metrics import summarize
+from roboctl.experiments.scenario import (
+    CLI_FIELDS,
+    Scenario,
+    load_scenario,
+    run_scenario,
+)
+from roboctl.experiments.task_motion import TaskKind
 from roboctl.models.builtin import BUILTIN_ROBOTS
-from roboctl.plants.sensors import JointSensors
+
+#: Labels of the metrics the terminal table shows, in order (JSON shows every key).
+_LABELS = {
+    "rms_joint_error_rad": "RMS joint error [rad]",
+    "max_joint_error_rad": "max joint error [rad]",
+    "final_joint_error_rad": "final joint error [rad]",
+    "rms_cartesian_error_mm": "RMS Cartesian error [mm]",
+    "max_cartesian_error_mm": "max Cartesian error [mm]",
+    "rms_orientation_error_deg": "RMS orientation error [deg]",
+    "rms_force_error_n": "RMS force error [N]",
+    "max_force_n": "max normal force [N]",
+    "rms_velocity_error_rad_s": "RMS velocity error [rad/s]",
+    "max_abs_torque_nm": "max |τ| [N·m]",
+    "compute_us_p50": "compute per tick p50 [µs]",
+    "compute_us_p99": "compute per tick p99 [µs]",
+    "realtime_factor": "real-time factor",
+    "steps": "steps",
+    "trial_rms_joint_error_rad": "RMS joint error per trial [rad]",
+}
 
 
 def _parser() -> argparse.ArgumentParser:
@@ -33,44 +60,17 @@ def _parser() -> argparse.ArgumentParser:
     robots = commands.add_parser("robots", help="list the built-in robots")
     robots.add_argument("--json", action="store_true", help="print JSON instead of a table")
 
-    run = commands.add_parser("run", help="run a controller on a default joint-space motion")
-    run.add_argument("--robot", default="panda", help="built-in name or MJCF/URDF path")
-    run.add_argument("--controller", default="pd_gravity", help=f"one of: {', '.join(CONTROLLERS)}")
-    run.add_argument("--duration", type=float, default=5.0, help="simulated time [s]")
-    run.add_argument(
-        "--plant",
-        choices=[kind.value for kind in PlantKind],
-        default=PlantKind.MUJOCO.value,
-        help="MuJoCo (realistic) or the exact rigid-body model",
+    run = commands.add_parser(
+        "run",
+        help="run a scenario (a TOML file, or the default one) on the simulated robot",
+        description="Every flag sets the scenario field named in brackets; flags override "
+        "the file, --set overrides both.",
     )
-    run.add_argument("--control-period", type=float, default=1e-3, help="controller period [s]")
-    run.add_argument("--timestep", type=float, default=1e-3, help="plant timestep [s]")
-    run.add_argument("--no-friction", action="store_true", help="simulate frictionless joints")
+    run.add_argument("scenario", nargs="?", help="scenario TOML file (default: built in)")
+    _add_scenario_flags(run)
     run.add_argument(
-        "--velocity-estimator",
-        choices=[kind.value for kind in VelocityEstimatorKind],
-        default=VelocityEstimatorKind.NONE.value,
-        help="estimate joint velocity from the encoders (none: use the plant's velocity)",
-    )
-    run.add_argument(
-        "--encoder-counts", type=int, metavar="N", help="encoder counts per revolution"
-    )
-    run.add_argument(
-        "--encoder-noise", type=float, default=0.0, metavar="RAD",
-        help="encoder noise standard deviation [rad]",
-    )  # fmt: skip
-    run.add_argument("--seed", type=int, default=0, help="seed of the sensor noise")
-    run.add_argument(
-        "--gain", action="append", default=[], metavar="NAME=VALUE",
-        help="override one gain of the controller (repeatable), e.g. --gain kp=400",
-    )  # fmt: skip
-    run.add_argument(
-        "--payload-kg", type=float, default=0.0, metavar="M",
-        help="extra mass at the plant's tool [kg], unknown to the controller",
-    )  # fmt: skip
-    run.add_argument(
-        "--mass-scale", type=float, default=1.0, metavar="S",
-        help="scale all link masses of the plant, unknown to the controller",
+        "--set", action="append", default=[], metavar="PATH=VALUE", dest="settings",
+        help="set any scenario field, e.g. --set plant.mass_scale=1.2 (TOML value syntax)",
     )  # fmt: skip
     run.add_argument("--log", metavar="PATH", help="save the run log (.npz) here")
     run.add_argument("--json", action="store_true", help="print one JSON object")
@@ -78,6 +78,84 @@ def _parser() -> argparse.ArgumentParser:
     demo = commands.add_parser("demo", help="the default scenario: PD + gravity on the Panda")
     demo.add_argument("--json", action="store_true", help="print one JSON object")
     return parser
+
+
+def _add_scenario_flags(run: argparse.ArgumentParser) -> None:
+    """The flags of ``run``; each maps to the scenario field in ``CLI_FIELDS``."""
+
+    def flag(name: str, help_text: str, **kwargs: Any) -> None:
+        run.add_argument(
+            f"--{name.replace('_', '-')}",
+            dest=name,
+            default=None,
+            help=f"{help_text} [{CLI_FIELDS[name]}]",
+            **kwargs,
+        )
+
+    flag("robot", "built-in name or MJCF/URDF path")
+    flag("controller", f"one of: {', '.join(CONTROLLERS)}")
+    flag("duration", "simulated time [s]", type=float)
+    flag("seed", "seed of every random draw", type=int)
+    flag("plant", "mujoco (realistic) or rigid (exact model)", choices=[k.value for k in PlantKind])
+    flag("timestep", "plant timestep [s]", type=float)
+    flag("no_friction", "simulate frictionless joints", action="store_const", const=True)
+    flag("mass_scale", "scale the plant's link masses (unknown to the controller)", type=float)
+    flag("payload_kg", "mass at the plant's tool [kg] (unknown to the controller)", type=float)
+    flag("actuation_delay", "control ticks between command and effect", type=int)
+    flag("encoder_counts", "encoder counts per revolution (0: ideal)", type=int)
+    flag("encoder_noise", "encoder noise standard deviation [rad]", type=float)
+    flag("ft_noise", "force/torque sensor noise standard deviation [N]", type=float)
+    flag("wall_stiffness", "stiffness of the contact surface [N/m]", type=float)
+    flag("trajectory", "joint-space reference", choices=[k.value for k in JointTrajectoryKind])
+    flag("task", "task-space task (needs a task-space law)", choices=[k.value for k in TaskKind])
+    flag("force_n", "target normal force of contact tasks [N]", type=float)
+    flag(
+        "velocity_estimator",
+        "estimate joint velocity from the encoders",
+        choices=[k.value for k in VelocityEstimatorKind],
+    )
+    flag("control_period", "controller period [s]", type=float)
+    flag("gain", "override one gain, e.g. --gain kp=400 (repeatable)", action="append",
+         metavar="NAME=VALUE")  # fmt: skip
+    flag("trials", "learning trials for --controller ilc (default 10)", type=int)
+
+
+def _overrides(args: argparse.Namespace) -> dict[str, Any]:
+    """Scenario overrides from the flags that were given, then from --set."""
+    overrides: dict[str, Any] = {}
+    for name, path in CLI_FIELDS.items():
+        value = getattr(args, name)
+        if value is None:
+            continue
+        if name == "no_friction":
+            overrides[path] = False
+        elif name == "gain":
+            for item in value:
+                gain, number = _assignment(item, "--gain", numeric=True)
+                overrides[f"{path}.{gain}"] = number
+        else:
+            overrides[path] = value
+    if args.controller == "ilc" and args.trials is None and args.scenario is None:
+        overrides["controller.trials"] = 10
+    for item in args.settings:
+        path, value = _assignment(item, "--set", numeric=False)
+        overrides[path] = value
+    return overrides
+
+
+def _assignment(item: str, option: str, *, numeric: bool) -> tuple[str, Any]:
+    """``NAME=VALUE`` with the value read as TOML (so 1.2 is a number, true a bool)."""
+    name, sep, text = item.partition("=")
+    if not sep or not name.strip():
+        example = "kp=400" if numeric else "plant.mass_scale=1.2"
+        raise ValueError(f"{option} {item!r} is not NAME=VALUE, e.g. {option} {example}")
+    try:
+        value = tomllib.loads(f"v = {text}")["v"]
+    except tomllib.TOMLDecodeError:
+        value = text  # a bare word: a string such as a controller name
+    if numeric and (isinstance(value, bool) or not isinstance(value, int | float)):
+        raise ValueError(f"{option} {item!r} is not NAME=VALUE with a number, e.g. --gain kp=400")
+    return name.strip(), value
 
 
 def _robots(as_json: bool, console: Console) -> None:
@@ -96,50 +174,43 @@ def _robots(as_json: bool, console: Console) -> None:
     console.print(table)
 
 
-def _gain_overrides(items: list[str]) -> dict[str, float]:
-    gains: dict[str, float] = {}
-    for item in items:
-        name, sep, value = item.partition("=")
-        try:
-            if not sep or not name:
-                raise ValueError
-            gains[name.strip()] = float(value)
-        except ValueError:
-            raise ValueError(
-                f"--gain {item!r} is not NAME=VALUE with a number, e.g. --gain kp=400"
-            ) from None
-    return gains
-
-
-def _sensors(counts: int | None, noise: float, seed: int) -> JointSensors:
-    if counts is None:
-        return JointSensors(position_noise_std=noise, seed=seed)
-    return JointSensors.from_counts(counts, position_noise_std=noise, seed=seed)
-
-
-def _report(summary: RunSummary, title: str, as_json: bool, console: Console) -> None:
+def _report(metrics: Mapping[str, Any], title: str, as_json: bool, console: Console) -> None:
     if as_json:
-        # Keys that do not apply to this run (e.g. no estimator) are left out, not null.
-        print(json.dumps({k: v for k, v in summary._asdict().items() if v is not None}))
+        print(json.dumps(dict(metrics)))
         return
     table = Table(title=title)
     table.add_column("metric")
     table.add_column("value", justify="right")
-    rows = [
-        ("RMS joint error [rad]", f"{summary.rms_joint_error_rad:.3e}"),
-        ("max joint error [rad]", f"{summary.max_joint_error_rad:.3e}"),
-        ("final joint error [rad]", f"{summary.final_joint_error_rad:.3e}"),
-        ("max |τ| [N·m]", f"{summary.max_abs_torque_nm:.2f}"),
-        ("compute per tick p50 [µs]", f"{summary.compute_us_p50:.1f}"),
-        ("compute per tick p99 [µs]", f"{summary.compute_us_p99:.1f}"),
-        ("real-time factor", f"{summary.realtime_factor:.1f}×"),
-        ("steps", str(summary.steps)),
-    ]
-    if summary.rms_velocity_error_rad_s is not None:
-        rows.insert(3, ("RMS velocity error [rad/s]", f"{summary.rms_velocity_error_rad_s:.3e}"))
-    for name, value in rows:
-        table.add_row(escape(name), value)  # "[rad]" would otherwise be read as markup
+    for key, label in _LABELS.items():
+        if key not in metrics:
+            continue
+        value = metrics[key]
+        if isinstance(value, list):
+            text = " ".join(f"{v:.2e}" for v in value)
+        elif key == "steps":
+            text = str(value)
+        elif key == "realtime_factor":
+            text = f"{value:.1f}×"
+        elif key.endswith("_rad") or key.endswith("_rad_s"):
+            text = f"{value:.3e}"
+        else:
+            text = f"{value:.3f}"
+        table.add_row(escape(label), text)  # "[rad]" would otherwise be read as markup
     console.print(table)
+
+
+def _run(args: argparse.Namespace, console: Console) -> None:
+    base = Scenario() if args.scenario is None else load_scenario(args.scenario)
+    scenario = base.with_overrides(_overrides(args))
+    result = run_scenario(scenario, log_path=args.log)
+    s = scenario
+    what = (
+        s.reference.task.value
+        if isinstance(s.reference.task, TaskKind)
+        else (s.reference.trajectory.value)
+    )
+    title = f"{s.controller.name} on {s.robot} ({s.plant.kind.value} plant, {what})"
+    _report(result.metrics, title, args.json, console)
 
 
 def main(argv: Sequence[str] | None = None) -> int:
@@ -150,29 +221,15 @@ def main(argv: Sequence[str] | None = None) -> int:
         if args.command == "robots":
             _robots(args.json, console)
         elif args.command == "run":
-            run = JointMotionRun(
-                robot=args.robot,
-                controller=args.controller,
-                duration=args.duration,
-                plant=PlantKind(args.plant),
-                control_period=args.control_period,
-                plant_timestep=args.timestep,
-                friction=not args.no_friction,
-                sensors=_sensors(args.encoder_counts, args.encoder_noise, args.seed),
-                velocity_estimator=VelocityEstimatorKind(args.velocity_estimator),
-                gains=_gain_overrides(args.gain),
-                payload_kg=args.payload_kg,
-                mass_scale=args.mass_scale,
-            )
-            log = run.run(log_path=args.log)
-            title = f"{args.controller} on {log.metadata['robot']} ({args.plant} plant)"
-            _report(summarize(log), title, args.json, console)
+            _run(args, console)
         else:
             log = demo_run().run()
             title = "demo: pd_gravity on panda (MuJoCo, Gaz friction, encoder noise)"
-            _report(summarize(log), title, args.json, console)
+            metrics = {k: v for k, v in summarize(log)._asdict().items() if v is not None}
+            _report(metrics, title, args.json, console)
     except (RoboctlError, ValueError) as e:
-        print(f"roboctl: error: {e}", file=sys.stderr)
+        for line in str(e).splitlines() or [type(e).__name__]:
+            print(f"roboctl: error: {line}", file=sys.stderr)
         return 2
     return 0
 

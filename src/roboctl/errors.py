@@ -111,3 +111,37 @@ class SimulationDiverged(RoboctlError):
                 f"simulation diverged at t={t:.6f} s ({reason}); last state q={self.q} rad, "
                 f"v={self.v} rad/s; lower the gains, the control period or the plant timestep"
             )
+
+
+class TrajectoryLimitViolation(RoboctlError, ValueError):
+    """A trajectory that would break a joint's position, velocity or acceleration limit.
+
+    Raised when the trajectory is constructed, never while it is sampled.
+
+    Attributes:
+        joint: 0-based index of the offending joint.
+        quantity: ``"position"``, ``"velocity"`` or ``"acceleration"``.
+        value: The offending value [rad, rad/s or rad/s²], signed.
+        limit: The limit it breaks, in the same unit (the bound that was crossed for a
+            position, the magnitude limit for a velocity or an acceleration).
+        t: Time [s] at which the trajectory reaches ``value``.
+    """
+
+    def __init__(
+        self, joint: int, quantity: str, value: float, limit: float, t: float, remedy: str
+    ) -> None:
+        self.joint = joint
+        self.quantity = quantity
+        self.value = value
+        self.limit = limit
+        self.t = t
+        unit = {"position": "rad", "velocity": "rad/s", "acceleration": "rad/s²"}.get(quantity, "")
+        if quantity == "position":
+            side = "upper" if value > limit else "lower"
+            verb = "exceeds" if value > limit else "is below"
+            broken = f"{verb} its {side} limit {limit:.6g} {unit}"
+        else:
+            broken = f"exceeds its limit ±{limit:.6g} {unit}"
+        super().__init__(
+            f"joint index {joint} {quantity} {value:.4g} {unit} {broken} at t={t:.3f} s; {remedy}"
+        )

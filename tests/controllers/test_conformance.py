@@ -51,8 +51,15 @@ def check_controller(controller: Controller, model, rng: np.random.Generator) ->
 @pytest.mark.parametrize("name", sorted(CONTROLLERS))
 @pytest.mark.parametrize("robot", ROBOTS)
 def test_registered_controller_conforms(name, robot, rng):
+    from .task_space.helpers import check_task_space_controller
+
     model = load_robot(robot)
-    check_controller(build_controller(name, model), model, rng)
+    controller = build_controller(name, model)
+    if CONTROLLERS[name].task_space:
+        # Same checks, with tool references (and a wrench for laws that need one).
+        check_task_space_controller(controller, model, rng)
+    else:
+        check_controller(controller, model, rng)
 
 
 def test_unknown_controller_lists_the_known_ones():

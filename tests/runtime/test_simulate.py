@@ -7,7 +7,7 @@ import pytest
 
 from roboctl.controllers import PDGains, PDGravityController
 from roboctl.errors import DimensionMismatch, RoboctlError
-from roboctl.models import load_robot, robot_description
+from roboctl.models import Payload, load_robot, robot_description
 from roboctl.plants import MujocoPlant, RigidBodyPlant
 from roboctl.runtime import RunLog, simulate, substeps_per_tick
 from roboctl.trajectories import QuinticTrajectory, Setpoint
@@ -95,3 +95,22 @@ def test_non_finite_command_never_reaches_the_plant():
     with pytest.raises(RoboctlError, match=r"tau has non-finite entries at indices \[1\]"):
         simulate(plant, Broken(), Setpoint(np.zeros(2)), duration=0.1)
     assert plant.time == 0.0
+
+
+def test_controller_series_are_logged_and_saved(tmp_path):
+    # The adaptive law logs its parameter estimate, one row per tick, through logged_series().
+    from roboctl.controllers import AdaptedParameters, AdaptiveController, AdaptiveGains
+
+    description = robot_description("panda")
+    model = description.build_model()
+    controller = AdaptiveController(
+        model, AdaptiveGains.defaults(model), control_period=1e-3,
+        adapted=AdaptedParameters.PAYLOAD,
+    )  # fmt: skip
+    plant = MujocoPlant(description, payload=Payload(mass=1.0))
+    reference = QuinticTrajectory(model.home, model.home + 0.1, duration=0.5)
+    log = simulate(plant, controller, reference, duration=0.3)
+    estimate = log.extras["parameter_estimate"]
+    assert estimate.shape == (300, 10)
+    assert estimate[-1, 0] > estimate[0, 0]  # the payload mass estimate has started to rise
+    assert RunLog.load(log.save(tmp_path / "adaptive")) == log

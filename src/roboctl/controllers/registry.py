@@ -11,6 +11,8 @@ import dataclasses
 from collections.abc import Callable, Mapping
 from typing import Any, NamedTuple, TypeVar
 
+import numpy as np
+
 from roboctl.controllers.controller import Controller
 from roboctl.controllers.gains import PDGains
 from roboctl.controllers.joint.adaptive import (
@@ -23,9 +25,27 @@ from roboctl.controllers.joint.computed_torque import (
     ComputedTorqueGains,
 )
 from roboctl.controllers.joint.hinf import HInfinityController, HInfinityDesign
+from roboctl.controllers.joint.ilc import LearnedFeedforwardController
+from roboctl.controllers.joint.joint_impedance import JointImpedanceController, JointImpedanceGains
 from roboctl.controllers.joint.pd_gravity import PDGravityController
 from roboctl.controllers.joint.pid import PIDController, PIDGains
 from roboctl.controllers.joint.sliding_mode import SlidingModeController, SlidingModeGains
+from roboctl.controllers.task_space.admittance import AdmittanceController
+from roboctl.controllers.task_space.admittance_shaper import AdmittanceGains
+from roboctl.controllers.task_space.cartesian_impedance import (
+    CartesianImpedanceController,
+    CartesianImpedanceGains,
+    CoriolisCompensation,
+)
+from roboctl.controllers.task_space.hybrid_force_position import (
+    HybridForcePositionController,
+    HybridGains,
+)
+from roboctl.controllers.task_space.impedance import ImpedanceController, ImpedanceGains
+from roboctl.controllers.task_space.operational_space import (
+    OperationalSpaceController,
+    OperationalSpaceGains,
+)
 from roboctl.errors import InvalidGains, UnknownName
 from roboctl.models.friction import JointFriction
 from roboctl.models.robot_model import RobotModel
@@ -41,12 +61,16 @@ class BuildContext(NamedTuple):
         control_period: Controller period [s].
         gains: Gain overrides by field name (a scalar applies to every joint).
         friction: The robot's published friction law, for laws that compensate it.
+        target_force: Desired contact force [N] for force-controlling laws.
+        surface_normal: Contact surface normal (world) for force-controlling laws.
     """
 
     model: RobotModel
     control_period: float = 1e-3
     gains: Mapping[str, float] = {}
     friction: JointFriction | None = None
+    target_force: float = 10.0
+    surface_normal: tuple[float, float, float] = (0.0, 0.0, 1.0)
 
 
 class ControllerEntry(NamedTuple):
@@ -56,11 +80,14 @@ class ControllerEntry(NamedTuple):
         name: Registry name.
         summary: One line on the law.
         build: Builds the controller from a :class:`BuildContext`.
+        task_space: Whether the law tracks a tool reference (``Reference.task``) rather than
+            joint positions.
     """
 
     name: str
     summary: str
     build: Callable[[BuildContext], Controller]
+    task_space: bool = False
 
 
 def with_overrides(defaults: GainSet, overrides: Mapping[str, float]) -> GainSet:
@@ -119,6 +146,60 @@ def _hinf(context: BuildContext) -> Controller:
     return HInfinityController(context.model, design, control_period=context.control_period)
 
 
+def _ilc(context: BuildContext) -> Controller:
+    # One trial's view: PD + gravity plus a (still empty) learned feed-forward table; the
+    # trial-to-trial learning is runtime.run_trials' job.
+    feedback = _pd_gravity(context)
+    table = np.zeros((1, context.model.dof))
+    return LearnedFeedforwardController(feedback, table, context.control_period)
+
+
+def _cartesian_impedance(context: BuildContext) -> Controller:
+    gains = with_overrides(CartesianImpedanceGains.defaults(context.model), context.gains)
+    return CartesianImpedanceController(context.model, gains)
+
+
+def _impedance(context: BuildContext) -> Controller:
+    gains = with_overrides(ImpedanceGains.defaults(context.model), context.gains)
+    return ImpedanceController(context.model, gains)
+
+
+def _joint_impedance(context: BuildContext) -> Controller:
+    gains = with_overrides(JointImpedanceGains.defaults(context.model), context.gains)
+    return JointImpedanceController(context.model, gains)
+
+
+def _admittance(context: BuildContext) -> Controller:
+    # A stiff inner Cartesian impedance tracks the compliant reference the shaper produces.
+    inner = CartesianImpedanceController(
+        context.model,
+        CartesianImpedanceGains.critically_damped(
+            context.model, translational_stiffness=2e4, rotational_stiffness=1e3
+        ),
+        coriolis=CoriolisCompensation.CORIOLIS,
+    )
+    gains = with_overrides(AdmittanceGains.defaults(context.model), context.gains)
+    return AdmittanceController(inner, gains, context.control_period)
+
+
+def _osc(context: BuildContext) -> Controller:
+    # ω = 20 rad/s on every task axis, but ω·dt ≤ 0.05 for slow control loops.
+    omega = min(20.0, 0.05 / context.control_period)
+    gains = OperationalSpaceGains.from_natural_frequency(omega)
+    return OperationalSpaceController(context.model, with_overrides(gains, context.gains))
+
+
+def _hybrid(context: BuildContext) -> Controller:
+    gains = with_overrides(HybridGains.defaults(context.model), context.gains)
+    return HybridForcePositionController(
+        context.model,
+        gains,
+        control_period=context.control_period,
+        normal=context.surface_normal,
+        target_force=context.target_force,
+    )
+
+
 CONTROLLERS: dict[str, ControllerEntry] = {
     entry.name: entry
     for entry in (
@@ -134,8 +215,35 @@ CONTROLLERS: dict[str, ControllerEntry] = {
         ControllerEntry(
             "hinf", "computed torque + PD inner loop + H∞ mixed-sensitivity outer loop", _hinf
         ),
+        ControllerEntry(
+            "ilc",
+            "iterative learning control: learned feed-forward over PD + gravity (--trials)",
+            _ilc,
+        ),
+        ControllerEntry("joint_impedance", "joint PD+ impedance", _joint_impedance),
+        ControllerEntry(
+            "cartesian_impedance",
+            "Cartesian spring–damper + gravity, null-space posture (no F/T sensor)",
+            _cartesian_impedance,
+            True,
+        ),
+        ControllerEntry(
+            "impedance", "target impedance with the full model and F/T", _impedance, True
+        ),
+        ControllerEntry(
+            "admittance", "admittance shaper around a stiff Cartesian impedance", _admittance, True
+        ),
+        ControllerEntry(
+            "osc", "operational space (Khatib) with a null-space posture task", _osc, True
+        ),
+        ControllerEntry("hybrid", "hybrid force/position (Raibert–Craig)", _hybrid, True),
     )
 }
+
+
+def task_space_controllers() -> tuple[str, ...]:
+    """Names of the registered laws that track a tool reference."""
+    return tuple(name for name, entry in CONTROLLERS.items() if entry.task_space)
 
 
 def controller_entry(name: str) -> ControllerEntry:
@@ -153,6 +261,8 @@ def build_controller(
     control_period: float = 1e-3,
     gains: Mapping[str, float] | None = None,
     friction: JointFriction | None = None,
+    target_force: float = 10.0,
+    surface_normal: tuple[float, float, float] = (0.0, 0.0, 1.0),
 ) -> Controller:
     """The controller called ``name`` for ``model``, default gains unless overridden.
 
@@ -162,13 +272,17 @@ def build_controller(
         control_period: Controller period [s].
         gains: Gain overrides by field name.
         friction: Friction law available for compensation.
+        target_force: Desired contact force [N] for force-controlling laws.
+        surface_normal: Contact surface normal (world) for force-controlling laws.
 
     Raises:
         UnknownName: For an unknown controller or gain name.
         InvalidGains: For a gain value the law rejects.
     """
     entry = controller_entry(name)
-    context = BuildContext(model, control_period, dict(gains or {}), friction)
+    context = BuildContext(
+        model, control_period, dict(gains or {}), friction, target_force, surface_normal
+    )
     try:
         return entry.build(context)
     except TypeError as e:  # a gain value of the wrong kind (e.g. a string)

@@ -126,7 +126,7 @@ class MujocoPlant:
         self._v = self._qvel.copy()
         self._wrench: FloatArray | None = None
         self._tool_site = mujoco.mj_name2id(m, mujoco.mjtObj.mjOBJ_SITE, description.tool_frame)
-        self.environment = tuple(environment)
+        self.environment: tuple[ContactSurface, ...] = tuple(environment)
         if not (np.isfinite(tool_radius) and tool_radius >= 0):
             raise ValueError(f"tool_radius must be non-negative [m], got {tool_radius}")
         self.tool_radius = float(tool_radius)
@@ -213,7 +213,8 @@ class MujocoPlant:
         """
         if wrench is None:
             self._wrench = None
-            self._data.xfrc_applied[:] = 0.0
+            if not self.environment:
+                self._clear_interaction()
             return
         if self._tool_site < 0:
             raise RobotDescriptionError(
@@ -221,6 +222,17 @@ class MujocoPlant:
                 "to apply a tool wrench"
             )
         self._wrench = as_vector("wrench", wrench, 6).copy()
+
+    def set_environment(self, surfaces: Sequence[ContactSurface]) -> None:
+        """Replace the surfaces the tool can touch (e.g. take the table away mid-run)."""
+        self.environment = tuple(surfaces)
+        if not self.environment and self._wrench is None:
+            self._clear_interaction()
+
+    def _clear_interaction(self) -> None:
+        # xfrc_applied persists in MjData between steps: zero it when nothing acts any more.
+        self._data.xfrc_applied[:] = 0.0
+        self._tool_wrench = np.zeros(6)
 
     @property
     def measures_wrench(self) -> bool:

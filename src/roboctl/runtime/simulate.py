@@ -13,7 +13,7 @@ from roboctl.estimators.estimator import Estimator
 from roboctl.plants.plant import Plant
 from roboctl.runtime.run_log import RunLog
 from roboctl.trajectories.trajectory import Trajectory
-from roboctl.types import RobotState, SensorReading
+from roboctl.types import FloatArray, RobotState, SensorReading
 
 #: Relative tolerance when checking that the control period is a multiple of the plant step.
 _PERIOD_TOLERANCE = 1e-9
@@ -113,14 +113,14 @@ class ClosedLoop:
             state = estimator.reset(reading)
         self.controller.reset(state)
 
-        series = {
+        series: dict[str, FloatArray] = {
             name: np.empty((ticks, n))
             for name in (
                 "q", "v", "q_measured", "v_measured", "q_estimated", "v_estimated", "q_ref",
                 "v_ref", "a_ref", "tau", "tau_applied",
             )
         }  # fmt: skip
-        task_series = {
+        task_series: dict[str, FloatArray] = {
             name: np.full((ticks, width), np.nan)
             for name, width in (
                 ("task_position_ref", 3), ("task_rotation_ref", 9), ("wrench", 6),
@@ -186,7 +186,13 @@ class ClosedLoop:
             "realtime_factor": ticks * period / wall_time if wall_time > 0 else float("inf"),
         }
         info.update(metadata or {})
-        return RunLog(t=t_log, compute_time=compute_time, metadata=info, **series, **task_series)
+        # A controller may log its own series (one row per tick) through logged_series().
+        logged = getattr(controller, "logged_series", None)
+        extras: dict[str, FloatArray] = {}
+        if logged is not None:
+            extras = {k: np.asarray(v, dtype=float) for k, v in logged().items()}
+        arrays: dict[str, Any] = {**series, **task_series}
+        return RunLog(t=t_log, compute_time=compute_time, metadata=info, extras=extras, **arrays)
 
 
 def _measured_state(reading: SensorReading, pass_wrench: bool) -> RobotState:

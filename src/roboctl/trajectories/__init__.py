@@ -1,7 +1,34 @@
-"""Joint-space references sampled as :class:`roboctl.types.Reference`."""
+"""Joint-space and task-space references.
 
+Joint trajectories are sampled as :class:`roboctl.types.Reference`; Cartesian ones (in
+:mod:`roboctl.trajectories.cartesian`) as :class:`roboctl.types.CartesianReference`, and
+:class:`TaskSpaceTrajectory` carries one inside the other for task-space controllers.
+"""
+
+from roboctl.trajectories.cubic import CubicTrajectory
+from roboctl.trajectories.fourier import FourierTrajectory
+from roboctl.trajectories.minimum_jerk import MinimumJerkTrajectory
+from roboctl.trajectories.online import OnlineTrajectory
 from roboctl.trajectories.quintic import QuinticTrajectory
 from roboctl.trajectories.setpoint import Setpoint
+from roboctl.trajectories.sinusoid import SinusoidTrajectory
+from roboctl.trajectories.spline import SplineEndCondition, SplineTrajectory
+from roboctl.trajectories.task_space import PoseHold, TaskSpaceTrajectory
 from roboctl.trajectories.trajectory import Trajectory
+from roboctl.trajectories.trapezoidal import TrapezoidalTrajectory
 
-__all__ = ["QuinticTrajectory", "Setpoint", "Trajectory"]
+__all__ = [
+    "CubicTrajectory",
+    "FourierTrajectory",
+    "MinimumJerkTrajectory",
+    "OnlineTrajectory",
+    "PoseHold",
+    "QuinticTrajectory",
+    "Setpoint",
+    "SinusoidTrajectory",
+    "SplineEndCondition",
+    "SplineTrajectory",
+    "TaskSpaceTrajectory",
+    "Trajectory",
+    "TrapezoidalTrajectory",
+]

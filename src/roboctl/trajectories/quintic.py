@@ -1,59 +1,91 @@
-"""Rest-to-rest quintic polynomial motion."""
+"""Quintic polynomial motion between two joint states with given boundary velocity and
+acceleration."""
 
 from __future__ import annotations
 
 import numpy as np
 
-from roboctl._validation import ArrayLike, as_vector
-from roboctl.types import Reference
+from roboctl._validation import ArrayLike, as_vector, broadcast_vector
+from roboctl.models.limits import JointLimits
+from roboctl.trajectories._arguments import finite_time, joint_vector, positive_duration
+from roboctl.trajectories._piecewise_polynomial import PiecewisePolynomial
 
 
-class QuinticTrajectory:
-    """Move from ``q_start`` to ``q_goal`` [rad] in ``duration`` [s], starting and ending at
-    rest with zero acceleration: ``q(t) = q0 + (q1 − q0) s(τ)``,
-    ``s = 10τ³ − 15τ⁴ + 6τ⁵``, ``τ = (t − t_start) / duration``.
+class QuinticTrajectory(PiecewisePolynomial):
+    """Move from ``q_start`` to ``q_goal`` [rad] in ``duration`` [s] along a quintic per joint,
+    with given velocities [rad/s] and accelerations [rad/s²] at both ends.
 
-    Peak speed is ``1.875 |q1 − q0| / duration`` and peak acceleration
-    ``5.7735 |q1 − q0| / duration²``.
+    In normalised time ``τ = (t − t_start) / T`` with ``V = v T`` and ``A = a T²``, each joint
+    follows ``q = Σ γ_i τ^i`` with ``γ0 = q0``, ``γ1 = V0``, ``γ2 = A0 / 2`` and
+    ``γ3 = 10Δ − 6V0 − 4V1 − (3A0 − A1)/2``, ``γ4 = −15Δ + 8V0 + 7V1 + (3A0 − 2A1)/2``,
+    ``γ5 = 6Δ − 3V0 − 3V1 − (A0 − A1)/2``, ``Δ = q1 − q0``.
+
+    By default it starts and ends at rest with zero acceleration, and then
+    ``q = q0 + Δ (10τ³ − 15τ⁴ + 6τ⁵)``: peak speed ``1.875 |Δ| / T``, peak acceleration
+    ``5.7735 |Δ| / T²`` (the minimum-jerk shape; see
+    :class:`~roboctl.trajectories.minimum_jerk.MinimumJerkTrajectory`).
+
+    Before ``t_start`` the trajectory holds ``q_start`` at rest and after the end ``q_goal``
+    at rest; at ``t_start`` and at the end it returns the boundary values exactly, so
+    non-zero boundary velocities or accelerations are meant for chaining segments.
 
     Args:
         q_start: Initial joint positions [rad].
         q_goal: Final joint positions [rad].
         duration: Motion time [s], positive.
-        t_start: Time [s] the motion starts; the start pose is held before it.
+        t_start: Time [s] the motion starts.
+        v_start: Initial joint velocities [rad/s] (a scalar applies to every joint).
+        v_goal: Final joint velocities [rad/s].
+        a_start: Initial joint accelerations [rad/s²].
+        a_goal: Final joint accelerations [rad/s²].
+        limits: Joint limits to enforce; ``None`` leaves the motion unchecked.
+
+    Raises:
+        TrajectoryLimitViolation: If the motion breaks a position, velocity or acceleration
+            limit (checked exactly, from the roots of the derivative polynomials).
     """
 
     def __init__(
-        self, q_start: ArrayLike, q_goal: ArrayLike, duration: float, t_start: float = 0.0
+        self,
+        q_start: ArrayLike,
+        q_goal: ArrayLike,
+        duration: float,
+        t_start: float = 0.0,
+        *,
+        v_start: ArrayLike = 0.0,
+        v_goal: ArrayLike = 0.0,
+        a_start: ArrayLike = 0.0,
+        a_goal: ArrayLike = 0.0,
+        limits: JointLimits | None = None,
     ) -> None:
-        start = np.asarray(q_start, dtype=float)
-        self.q_start = as_vector("q_start", start, start.size)
-        self.q_goal = as_vector("q_goal", q_goal, start.size)
-        if not (np.isfinite(duration) and duration > 0):
-            raise ValueError(f"duration must be a positive number of seconds, got {duration}")
-        if not np.isfinite(t_start):
-            raise ValueError(f"t_start must be finite, got {t_start}")
-        self._duration = float(duration)
-        self.t_start = float(t_start)
-        self._delta = self.q_goal - self.q_start
-
-    @property
-    def dof(self) -> int:
-        """Number of joints."""
-        return int(self.q_start.size)
-
-    @property
-    def duration(self) -> float:
-        """End time of the motion [s] (``t_start + duration``)."""
-        return self.t_start + self._duration
-
-    def sample(self, t: float) -> Reference:
-        """Reference at time ``t`` [s]."""
-        T = self._duration
-        tau = min(max((t - self.t_start) / T, 0.0), 1.0)
-        # Horner forms of s(τ), ds/dt and d²s/dt², in Python floats (cheaper than NumPy here).
-        s = tau * tau * tau * (10.0 + tau * (-15.0 + 6.0 * tau))
-        ds = tau * tau * (30.0 + tau * (-60.0 + 30.0 * tau)) / T
-        dds = tau * (60.0 + tau * (-180.0 + 120.0 * tau)) / (T * T)
-        d = self._delta
-        return Reference(t=t, q=self.q_start + s * d, v=ds * d, a=dds * d)
+        self.q_start = joint_vector("q_start", q_start)
+        n = self.q_start.size
+        self.q_goal = as_vector("q_goal", q_goal, n).copy()
+        self.v_start = broadcast_vector("v_start", v_start, n).copy()
+        self.v_goal = broadcast_vector("v_goal", v_goal, n).copy()
+        self.a_start = broadcast_vector("a_start", a_start, n).copy()
+        self.a_goal = broadcast_vector("a_goal", a_goal, n).copy()
+        T = positive_duration("duration", duration)
+        start = finite_time("t_start", t_start)
+        delta = self.q_goal - self.q_start
+        V0, V1 = self.v_start * T, self.v_goal * T
+        A0, A1 = self.a_start * T**2, self.a_goal * T**2
+        normalised = (
+            self.q_start,
+            V0,
+            A0 / 2.0,
+            10.0 * delta - 6.0 * V0 - 4.0 * V1 - (3.0 * A0 - A1) / 2.0,
+            -15.0 * delta + 8.0 * V0 + 7.0 * V1 + (3.0 * A0 - 2.0 * A1) / 2.0,
+            6.0 * delta - 3.0 * V0 - 3.0 * V1 - (A0 - A1) / 2.0,
+        )
+        coefficients = np.stack([g / T**i for i, g in enumerate(normalised)], axis=-1)
+        super().__init__(
+            np.array([start, start + T]),
+            coefficients[None],
+            q_before=self.q_start,
+            q_after=self.q_goal,
+        )
+        if limits is not None:
+            self.check_limits(
+                limits, "lengthen the duration or lower the boundary velocities/accelerations"
+            )

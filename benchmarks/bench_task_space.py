@@ -1,0 +1,120 @@
+"""Task-space benchmark: per-tick compute cost of the impedance and admittance laws on panda.
+
+Run: python benchmarks/bench_task_space.py [--json]
+
+Median and 99th percentile of many individually timed ``compute`` calls (the machine is
+shared and noisy; quote medians). Target: Cartesian impedance < 15 µs median.
+"""
+
+from __future__ import annotations
+
+import argparse
+import json
+import platform
+import time
+from collections.abc import Callable
+
+import numpy as np
+import pinocchio as pin
+from rich.console import Console
+from rich.table import Table
+
+from roboctl.controllers.joint.joint_impedance import (
+    JointImpedanceController,
+    JointImpedanceFeedforward,
+    JointImpedanceGains,
+)
+from roboctl.controllers.task_space import (
+    AdmittanceController,
+    AdmittanceGains,
+    CartesianImpedanceController,
+    CartesianImpedanceGains,
+    CoriolisCompensation,
+    ImpedanceController,
+    ImpedanceGains,
+)
+from roboctl.models import load_robot
+from roboctl.types import CartesianReference, Reference, RobotState
+
+CALLS = 20_000
+
+
+def per_call_us(function: Callable[[], object], calls: int = CALLS) -> tuple[float, float]:
+    """Median and p99 [µs] of ``calls`` individually timed calls (after a warm-up)."""
+    for _ in range(1000):
+        function()
+    clock = time.perf_counter_ns
+    samples = np.empty(calls)
+    for i in range(calls):
+        start = clock()
+        function()
+        samples[i] = clock() - start
+    return float(np.median(samples) / 1e3), float(np.percentile(samples, 99) / 1e3)
+
+
+def main() -> None:
+    parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    parser.add_argument("--json", action="store_true", help="print one JSON object")
+    args = parser.parse_args()
+
+    model = load_robot("panda")
+    rng = np.random.default_rng(0)
+    q = model.home + rng.uniform(-0.2, 0.2, 7)
+    v = rng.uniform(-1, 1, 7)
+    pose = model.frame_pose(q)
+    target = pin.SE3(pin.exp3(rng.uniform(-0.05, 0.05, 3)) @ pose.rotation,
+                     pose.translation + rng.uniform(-0.02, 0.02, 3))  # fmt: skip
+    task = CartesianReference(0.0, target, rng.uniform(-0.1, 0.1, 6), rng.uniform(-1, 1, 6))
+    ref = Reference(0.0, model.home, np.zeros(7), np.zeros(7), task)
+    joint_ref = Reference(0.0, model.home, rng.uniform(-1, 1, 7), rng.uniform(-1, 1, 7))
+    state = RobotState(0.0, q, v, rng.uniform(-5, 5, 6))
+
+    gains = CartesianImpedanceGains.defaults(model)
+    no_posture = CartesianImpedanceGains(
+        stiffness=gains.stiffness, damping=gains.damping, nullspace_stiffness=0.0,
+        nullspace_damping=0.0,
+    )  # fmt: skip
+    laws = {
+        "Cartesian impedance (K, D, g)": (
+            CartesianImpedanceController(model, no_posture), ref),
+        "Cartesian impedance + C q̇": (CartesianImpedanceController(
+            model, no_posture, coriolis=CoriolisCompensation.CORIOLIS), ref),
+        "Cartesian impedance + null-space posture (default)": (
+            CartesianImpedanceController(model, gains), ref),
+        "impedance, full model + F/T": (
+            ImpedanceController(model, ImpedanceGains.defaults(model)), ref),
+        "admittance shaper + Cartesian impedance": (AdmittanceController(
+            CartesianImpedanceController(model, no_posture), AdmittanceGains.defaults(model),
+            1e-3), ref),
+        "joint impedance, PD+ (default)": (
+            JointImpedanceController(model, JointImpedanceGains.defaults(model)), joint_ref),
+        "joint impedance, gravity only": (JointImpedanceController(
+            model, JointImpedanceGains.defaults(model),
+            feedforward=JointImpedanceFeedforward.GRAVITY), joint_ref),
+    }  # fmt: skip
+    rows: dict[str, tuple[float, float]] = {}
+    for name, (controller, reference) in laws.items():
+        controller.reset(state)
+
+        def tick(c=controller, r=reference) -> object:  # type: ignore[no-untyped-def]
+            return c.compute(state, r)
+
+        rows[name] = per_call_us(tick)
+
+    if args.json:
+        print(json.dumps({n: {"median_us": m, "p99_us": p} for n, (m, p) in rows.items()},
+                         indent=2))  # fmt: skip
+        return
+    table = Table(
+        title=f"roboctl task-space laws on panda ({platform.processor() or platform.machine()})"
+    )
+    table.add_column("compute() per tick")
+    table.add_column("median [µs]", justify="right")
+    table.add_column("p99 [µs]", justify="right")
+    for name, (median, p99) in rows.items():
+        table.add_row(name, f"{median:.2f}", f"{p99:.2f}")
+    Console().print(table)
+
+
+if __name__ == "__main__":
+    main()

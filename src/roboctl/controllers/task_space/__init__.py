@@ -1,0 +1,38 @@
+"""Task-space control laws: impedance (with and without force sensing), admittance, hybrid
+force/position and operational space control with null-space tasks."""
+
+from roboctl.controllers.task_space.admittance import AdmittanceController
+from roboctl.controllers.task_space.admittance_shaper import AdmittanceGains, AdmittanceShaper
+from roboctl.controllers.task_space.cartesian_impedance import (
+    CartesianImpedanceController,
+    CartesianImpedanceGains,
+    CoriolisCompensation,
+)
+from roboctl.controllers.task_space.hybrid_force_position import (
+    HybridForcePositionController,
+    HybridGains,
+)
+from roboctl.controllers.task_space.impedance import ImpedanceController, ImpedanceGains
+from roboctl.controllers.task_space.missing_task_reference import MissingTaskReference
+from roboctl.controllers.task_space.operational_space import (
+    OperationalSpaceController,
+    OperationalSpaceGains,
+)
+from roboctl.controllers.task_space.target_impedance import TargetImpedance
+
+__all__ = [
+    "AdmittanceController",
+    "AdmittanceGains",
+    "AdmittanceShaper",
+    "CartesianImpedanceController",
+    "CartesianImpedanceGains",
+    "CoriolisCompensation",
+    "HybridForcePositionController",
+    "HybridGains",
+    "ImpedanceController",
+    "ImpedanceGains",
+    "MissingTaskReference",
+    "OperationalSpaceController",
+    "OperationalSpaceGains",
+    "TargetImpedance",
+]

@@ -1,0 +1,138 @@
+"""AdmittanceShaper: the compliant tool reference ``x_c`` driven by the measured wrench."""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+import numpy as np
+import pinocchio as pin
+import scipy.linalg
+
+from roboctl.controllers.gains import _positive_number
+from roboctl.controllers.task_space.target_impedance import TargetImpedance, _validate_target
+from roboctl.models.robot_model import RobotModel
+from roboctl.types import CartesianReference, FloatArray
+
+
+@dataclass(frozen=True, kw_only=True)
+class AdmittanceGains:
+    """The admittance ``M_d ë + D_d ė + K_d e = F_ext`` of the compliant reference.
+
+    Attributes:
+        inertia: ``M_d`` (6, 6) [kg, kg·m²], positive definite (scalar: all six axes, (6,):
+            the diagonal).
+        damping: ``D_d`` (6, 6) [N·s/m, N·m·s/rad], positive definite.
+        stiffness: ``K_d`` (6, 6) [N/m, N·m/rad], positive semi-definite; zero on an axis
+            makes it a pure damper (the tool stays where it was pushed).
+    """
+
+    inertia: FloatArray
+    damping: FloatArray
+    stiffness: FloatArray
+
+    def __post_init__(self) -> None:
+        _validate_target(self)
+
+    @classmethod
+    def from_target(cls, target: TargetImpedance) -> AdmittanceGains:
+        """The admittance with ``target``'s inertia, damping and stiffness."""
+        return cls(inertia=target.inertia, damping=target.damping, stiffness=target.stiffness)
+
+    @classmethod
+    def defaults(cls, model: RobotModel) -> AdmittanceGains:
+        """5 kg and 0.1 kg·m², ``ω = 10`` rad/s, critically damped (500 N/m, 10 N·m/rad):
+        slow next to a stiff inner loop (which must track ``x_c`` an order of magnitude
+        faster). The model is not needed: an admittance is independent of the arm."""
+        return cls.from_target(TargetImpedance.critically_damped())
+
+
+class AdmittanceShaper:
+    """Integrates the deviation ``e = x_c − x_d`` of a compliant reference from the desired one:
+    ``M_d ë + D_d ė + K_d e = F_ext``, exactly (matrix exponential), and returns ``x_c``.
+
+    The deviation is relative to the (possibly moving) desired reference, so in free space
+    ``x_c = x_d`` and the inner loop tracks the desired motion without lag; for a constant
+    ``x_d`` it is the textbook ``M_d ẍ_c + D_d ẋ_c + K_d (x_c − x_d) = F_ext``.
+
+    Integration: with ``z = [e; ė]`` the ODE is ``ż = A z + B F`` and, for ``F`` held over one
+    control period ``T``, ``z_{k+1} = A_d z_k + B_d F`` with ``[A_d B_d; 0 I] =
+    expm([A B; 0 0] T)`` (zero-order hold, exact, precomputed once). The wrench passed to
+    :meth:`update` is taken as the one that acted over the period that just ended — what a
+    plant's F/T reading reports — so ``x_c(t_k)`` is the exact solution for a piecewise-constant
+    force, with no one-tick delay.
+
+    Coordinates: ``e = [p_c − p_d; φ]`` with ``R_c = exp₃(φ) R_d`` (world axes). Then
+    ``ω_c = exp₃(φ) ω_d + J_l(φ) φ̇`` exactly (``J_l`` the left Jacobian of SO(3)) and
+    ``ω̇_c = exp₃(φ) ω̇_d + J_l(φ) φ̈ + (J_l(φ) φ̇) × exp₃(φ) ω_d``, neglecting ``J̇_l φ̇``, which
+    is second order in the deviation (a feedforward term; the inner loop closes on the pose).
+
+    Args:
+        gains: The admittance.
+        control_period: Time between updates [s].
+    """
+
+    def __init__(self, gains: AdmittanceGains, control_period: float) -> None:
+        self.gains = gains
+        self.control_period = _positive_number("control_period", control_period)
+        M_inv = np.linalg.inv(gains.inertia)
+        self._M_inv_K = M_inv @ gains.stiffness
+        self._M_inv_D = M_inv @ gains.damping
+        self._M_inv = M_inv
+        augmented = np.zeros((18, 18))
+        augmented[:6, 6:12] = np.eye(6)
+        augmented[6:12, :6] = -self._M_inv_K
+        augmented[6:12, 6:12] = -self._M_inv_D
+        augmented[6:12, 12:] = M_inv
+        transition = scipy.linalg.expm(augmented * self.control_period)
+        self._A_d = np.ascontiguousarray(transition[:12, :12])
+        self._B_d = np.ascontiguousarray(transition[:12, 12:])
+        self._z = np.zeros(12)
+        self._e_ddot = np.zeros(6)
+        self._started = False
+
+    def reset(self) -> None:
+        """Start again on the desired reference (zero deviation, at rest)."""
+        self._z = np.zeros(12)
+        self._e_ddot = np.zeros(6)
+        self._started = False
+
+    @property
+    def deviation(self) -> FloatArray:
+        """``e = x_c − x_d`` (6,) [m, rad] at the last update (rotation as ``φ``)."""
+        return self._z[:6].copy()
+
+    @property
+    def deviation_rate(self) -> FloatArray:
+        """``ė`` (6,) [m/s, rad/s] at the last update."""
+        return self._z[6:].copy()
+
+    def update(self, reference: CartesianReference, wrench: FloatArray) -> CartesianReference:
+        """Advance one control period under ``wrench`` [N, N·m] (world axes at the tool, on the
+        robot) and return the compliant reference at ``reference.t``.
+
+        The first call after :meth:`reset` only starts the clock: it returns ``reference``
+        itself (no time has passed).
+        """
+        if not self._started:
+            self._started = True
+            return reference
+        z = self._A_d @ self._z + self._B_d @ wrench
+        self._z = z
+        e, e_dot = z[:6], z[6:]
+        e_ddot = self._M_inv @ wrench - self._M_inv_K @ e - self._M_inv_D @ e_dot
+        self._e_ddot = e_ddot
+        phi = e[3:]
+        E = pin.exp3(phi)
+        J_left = pin.Jexp3(phi).T  # left Jacobian of SO(3): J_l(φ) = J_r(φ)ᵀ
+        pose = pin.SE3(E @ reference.pose.rotation, reference.pose.translation + e[:3])
+        omega_d = E @ reference.twist[3:]
+        spin = J_left @ e_dot[3:]
+        twist = np.empty(6)
+        twist[:3] = reference.twist[:3] + e_dot[:3]
+        twist[3:] = omega_d + spin
+        acceleration = np.empty(6)
+        acceleration[:3] = reference.acceleration[:3] + e_ddot[:3]
+        acceleration[3:] = (
+            E @ reference.acceleration[3:] + J_left @ e_ddot[3:] + np.cross(spin, omega_d)
+        )
+        return CartesianReference(t=reference.t, pose=pose, twist=twist, acceleration=acceleration)

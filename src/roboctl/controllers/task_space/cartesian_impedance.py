@@ -1,0 +1,239 @@
+"""Cartesian impedance control without force sensing: a spring–damper at the tool."""
+
+from __future__ import annotations
+
+import enum
+from dataclasses import dataclass
+from typing import ClassVar
+
+import numpy as np
+import pinocchio as pin
+
+from roboctl._validation import ArrayLike
+from roboctl.controllers.controller import Capability
+from roboctl.controllers.gains import (
+    _broadcast_fields,
+    _gain_vector,
+    _inertia_diagonal,
+    _matching_sizes,
+    _positive_number,
+)
+from roboctl.controllers.task_space._gains import critical_damping, task_matrix
+from roboctl.controllers.task_space.missing_task_reference import task_of
+from roboctl.models.robot_model import RobotModel
+from roboctl.types import FloatArray, Reference, RobotState, TorqueCommand
+
+_WORLD_ALIGNED = pin.ReferenceFrame.LOCAL_WORLD_ALIGNED
+_LAW = "CartesianImpedanceController"
+
+
+class CoriolisCompensation(enum.Enum):
+    """Which joint-space bias the Cartesian impedance law cancels besides the spring–damper."""
+
+    GRAVITY = "gravity"
+    """``+ g(q)`` only, the default (Ott's and Franka's law): the closed loop is passive and
+    ``V = ½ q̇ᵀ M q̇ + ½ eᵀ K e`` never increases at rest targets, with or without Coriolis
+    cancellation, so leaving ``C q̇`` in costs nothing at slow speeds."""
+    CORIOLIS = "coriolis"
+    """``+ C(q, q̇) q̇ + g(q)`` (one RNEA pass): better tracking of fast tool motions, at the
+    price of a velocity-squared feedforward that amplifies velocity noise."""
+
+
+@dataclass(frozen=True, kw_only=True)
+class CartesianImpedanceGains:
+    """Tool stiffness and damping, and the null-space posture gains of redundant arms.
+
+    Attributes:
+        stiffness: ``K`` (6, 6) [N/m on the linear axes, N·m/rad on the rotational ones],
+            world axes at the tool origin, linear first; symmetric positive semi-definite. A
+            (6,) vector is the diagonal, a scalar the same value on all six axes.
+        damping: ``D`` (6, 6) [N·s/m, N·m·s/rad], symmetric positive semi-definite.
+        nullspace_stiffness: ``Kn`` per joint [N·m/rad], non-negative (scalar for all).
+        nullspace_damping: ``Dn`` per joint [N·m·s/rad], non-negative. With both zero the law
+            has no null-space term (what non-redundant arms use).
+    """
+
+    stiffness: FloatArray
+    damping: FloatArray
+    nullspace_stiffness: FloatArray
+    nullspace_damping: FloatArray
+
+    def __post_init__(self) -> None:
+        object.__setattr__(
+            self, "stiffness", task_matrix("stiffness", self.stiffness, positive_definite=False)
+        )
+        object.__setattr__(
+            self, "damping", task_matrix("damping", self.damping, positive_definite=False)
+        )
+        kn = _gain_vector("nullspace_stiffness", self.nullspace_stiffness, allow_zero=True)
+        dn = _gain_vector("nullspace_damping", self.nullspace_damping, allow_zero=True)
+        _matching_sizes({"nullspace_stiffness": kn, "nullspace_damping": dn})
+        object.__setattr__(self, "nullspace_stiffness", kn)
+        object.__setattr__(self, "nullspace_damping", dn)
+
+    @property
+    def has_nullspace_term(self) -> bool:
+        """Whether the posture term is active (any non-zero null-space gain)."""
+        return bool(self.nullspace_stiffness.any() or self.nullspace_damping.any())
+
+    def for_dof(self, dof: int) -> CartesianImpedanceGains:
+        """The null-space gains broadcast to ``dof`` joints; InvalidGains if they do not fit."""
+        vectors = _broadcast_fields(self, ("nullspace_stiffness", "nullspace_damping"), dof)
+        return CartesianImpedanceGains(stiffness=self.stiffness, damping=self.damping, **vectors)
+
+    @classmethod
+    def critically_damped(
+        cls,
+        model: RobotModel,
+        *,
+        translational_stiffness: float = 1000.0,
+        rotational_stiffness: float = 50.0,
+        damping_ratio: float = 1.0,
+        nullspace_frequency: float = 5.0,
+        q: ArrayLike | None = None,
+    ) -> CartesianImpedanceGains:
+        """Diagonal ``K`` and the damping that gives every mode of ``Λ ë + D ė + K e = 0``
+        the ratio ``ζ``, with ``Λ`` the tool's operational-space inertia at ``q`` (default:
+        the model's home pose). For redundant arms (more than 6 joints) the posture gains are
+        ``Kn = ω_n² Mii``, ``Dn = 2 ω_n Mii``; zero otherwise.
+
+        Args:
+            model: The robot model.
+            translational_stiffness: ``K`` on x, y, z [N/m], positive.
+            rotational_stiffness: ``K`` about x, y, z [N·m/rad], positive.
+            damping_ratio: ``ζ``, non-negative.
+            nullspace_frequency: ``ω_n`` [rad/s] of the posture spring, non-negative.
+            q: Configuration [rad] whose inertia sets the damping.
+        """
+        k_t = _positive_number("translational_stiffness", translational_stiffness)
+        k_r = _positive_number("rotational_stiffness", rotational_stiffness)
+        zeta = _positive_number("damping_ratio", damping_ratio, allow_zero=True)
+        omega_n = _positive_number("nullspace_frequency", nullspace_frequency, allow_zero=True)
+        configuration = model.home if q is None else model.check_q(q)
+        Lambda = model.at(configuration).operational_space().Lambda
+        stiffness = np.diag([k_t] * 3 + [k_r] * 3)
+        redundant = model.dof > 6
+        inertia = _inertia_diagonal(model, configuration)
+        return cls(
+            stiffness=stiffness,
+            damping=critical_damping(stiffness, Lambda, zeta),
+            nullspace_stiffness=omega_n**2 * inertia if redundant else np.zeros(1),
+            nullspace_damping=2.0 * omega_n * inertia if redundant else np.zeros(1),
+        )
+
+    @classmethod
+    def defaults(cls, model: RobotModel) -> CartesianImpedanceGains:
+        """1000 N/m and 50 N·m/rad, critically damped at the home pose; posture spring at
+        5 rad/s for redundant arms. On the Panda the tool then rings at ≈ 9–20 rad/s: soft
+        enough to be pushed by hand, stiff enough to hold a tool against gravity errors."""
+        return cls.critically_damped(model).for_dof(model.dof)
+
+
+class CartesianImpedanceController:
+    """``τ = Jᵀ [K (x_d − x) + D (ẋ_d − ẋ)] + g(q) [+ C q̇] + N [Kn (q_p − q) − Dn q̇]``.
+
+    ``x_d − x`` is ``[p_d − p; log₃(R_d Rᵀ)]`` in world axes at the tool origin, ``ẋ = J q̇``
+    the tool twist (world-aligned Jacobian, linear first), ``q_p`` the posture ``ref.q``, and
+    ``N = I − Jᵀ J̄ᵀ`` with ``J̄ = M⁻¹ Jᵀ Λ`` the dynamically consistent null-space projector
+    (Khatib): posture torques produce no tool acceleration. No force sensor is needed.
+
+    At rest under an external wrench ``F`` on the tool, the equilibrium is
+    ``Jᵀ (K (x_d − x) + F) + N Kn (q_p − q) = 0``; multiplying by ``J̄ᵀ`` (``J̄ᵀ Jᵀ = I``,
+    ``J̄ᵀ N = 0``) gives ``x − x_d = K⁻¹ F`` exactly, rotation included (as ``log₃``): the
+    tool shows the commanded stiffness whatever the posture term does. With ``K, D`` positive
+    definite the closed loop is passive (Ott, *Cartesian Impedance Control of Redundant and
+    Flexible-Joint Robots*, 2008). ``Λ`` is damped near singularities (Chiaverini's variable
+    damping, as in :meth:`~roboctl.models.robot_model.DynamicsTerms.operational_space`), so
+    ``N`` stays bounded there; the spring–damper term needs no inverse at all.
+
+    One kinematics pass, one RNEA (gravity, or ``C q̇ + g``) and, for the posture term only,
+    one ``M⁻¹`` per tick, on the controller's own Pinocchio workspace.
+
+    Args:
+        model: The robot model (its tool frame is the task frame).
+        gains: Tool stiffness and damping, posture gains.
+        coriolis: What bias the law cancels (see :class:`CoriolisCompensation`).
+        singular_threshold: Eigenvalue of ``Λ⁻¹`` [1/kg] below which ``Λ`` is damped.
+        max_damping: ``λ²`` [1/kg] of that damping at an exact singularity.
+    """
+
+    requires: ClassVar[Capability] = Capability.MODEL
+
+    def __init__(
+        self,
+        model: RobotModel,
+        gains: CartesianImpedanceGains,
+        *,
+        coriolis: CoriolisCompensation = CoriolisCompensation.GRAVITY,
+        singular_threshold: float = 1e-2,
+        max_damping: float = 1e-2,
+    ) -> None:
+        if not isinstance(coriolis, CoriolisCompensation):
+            raise TypeError(
+                f"coriolis must be a CoriolisCompensation member, got {coriolis!r}; choose "
+                f"one of {', '.join(m.name for m in CoriolisCompensation)}"
+            )
+        self.model = model
+        self.gains = gains.for_dof(model.dof)
+        self.coriolis = coriolis
+        self.singular_threshold = _positive_number("singular_threshold", singular_threshold)
+        self.max_damping = _positive_number("max_damping", max_damping)
+        self._K = self.gains.stiffness
+        self._D = self.gains.damping
+        self._kn = self.gains.nullspace_stiffness
+        self._dn = self.gains.nullspace_damping
+        self._nullspace = self.gains.has_nullspace_term
+        self._with_coriolis = coriolis is CoriolisCompensation.CORIOLIS
+        self._pin_model = model.pinocchio_model
+        self._data = self._pin_model.createData()
+        self._tool = model.frame_id(model.tool_frame)
+        self._lower = np.tril_indices(model.dof, -1)
+        self._error = np.empty(6)
+
+    @property
+    def dof(self) -> int:
+        """Number of joints."""
+        return self.model.dof
+
+    def reset(self, state: RobotState) -> None:
+        """Check the state fits the model; the law has no memory to clear."""
+        self.model.check_q(state.q)
+        self.model.check_v(state.v)
+
+    def compute(self, state: RobotState, ref: Reference) -> TorqueCommand:
+        """Joint torques [N·m] for the tool reference ``ref.task`` and posture ``ref.q``."""
+        task = task_of(ref, _LAW)
+        q, v = state.q, state.v
+        model, data, tool = self._pin_model, self._data, self._tool
+        if self._with_coriolis:
+            tau = pin.nonLinearEffects(model, data, q, v)
+        else:
+            tau = pin.computeGeneralizedGravity(model, data, q)
+        pin.computeJointJacobians(model, data, q)
+        pose = pin.updateFramePlacement(model, data, tool)
+        J = pin.getFrameJacobian(model, data, tool, _WORLD_ALIGNED)
+        error = self._error
+        error[:3] = task.pose.translation - pose.translation
+        error[3:] = pin.log3(task.pose.rotation @ pose.rotation.T)
+        wrench = self._K @ error + self._D @ (task.twist - J @ v)
+        tau += J.T @ wrench
+        if self._nullspace:
+            tau += self._project_nullspace(J, q, self._kn * (ref.q - q) - self._dn * v)
+        return TorqueCommand(tau)
+
+    def _project_nullspace(self, J: FloatArray, q: FloatArray, tau0: FloatArray) -> FloatArray:
+        """``N τ₀ = τ₀ − Jᵀ Λ J M⁻¹ τ₀`` (= ``(I − Jᵀ J̄ᵀ) τ₀``) with ``Λ`` damped near
+        singularities, so the result stays bounded by about ``2 |τ₀|`` there."""
+        M_inv = pin.computeMinverse(self._pin_model, self._data, q)
+        M_inv[self._lower] = M_inv.T[self._lower]  # Pinocchio fills the upper triangle
+        M_inv_JT = M_inv @ J.T
+        eigenvalues, eigenvectors = np.linalg.eigh(J @ M_inv_JT)
+        smallest = float(eigenvalues[0])
+        if smallest < self.singular_threshold:
+            damping = self.max_damping * (1.0 - (max(smallest, 0.0) / self.singular_threshold) ** 2)
+            inverse = eigenvalues / (eigenvalues**2 + damping)
+        else:
+            inverse = 1.0 / eigenvalues
+        task_force = eigenvectors @ (inverse * (eigenvectors.T @ (M_inv_JT.T @ tau0)))
+        result: FloatArray = tau0 - J.T @ task_force
+        return result

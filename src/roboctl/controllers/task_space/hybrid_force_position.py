@@ -1,0 +1,203 @@
+"""Hybrid force/position control (Raibert & Craig, 1981) with a guarded approach."""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass
+from typing import ClassVar
+
+import numpy as np
+import pinocchio as pin
+
+from roboctl._validation import ArrayLike, as_vector
+from roboctl.controllers.controller import Capability
+from roboctl.errors import InvalidGains, RoboctlError
+from roboctl.models.robot_model import RobotModel
+from roboctl.types import FloatArray, Reference, RobotState, TorqueCommand
+
+_WORLD_ALIGNED = pin.ReferenceFrame.LOCAL_WORLD_ALIGNED
+
+
+@dataclass(frozen=True, kw_only=True)
+class HybridGains:
+    """Gains of :class:`HybridForcePositionController`.
+
+    Attributes:
+        translational_stiffness: ``Kp`` in the position-controlled directions [N/m].
+        translational_damping: ``Kd`` in the position-controlled directions [N·s/m].
+        rotational_stiffness: Orientation stiffness [N·m/rad].
+        rotational_damping: Orientation damping [N·m·s/rad].
+        force_damping: Active damping ``D_f`` along the force direction [N·s/m]; it also sets
+            the approach speed, ``approach_force / D_f``.
+        force_proportional: Proportional gain of the force loop [-] (N of command per N of
+            force error).
+        force_integral: Integral gain of the force loop [1/s].
+        approach_force: Limit on the force loop's output [N]: the anti-windup bound, and what
+            drives the tool toward the surface in free space.
+        force_filter_time: Time constant of the first-order low-pass on the measured contact
+            force [s]; it spreads the force step of contact loss over a few ticks and cuts
+            sensor noise.
+        null_space_stiffness: Posture stiffness in the arm's null space [N·m/rad].
+        null_space_damping: Posture damping in the null space [N·m·s/rad].
+    """
+
+    translational_stiffness: float = 4000.0
+    translational_damping: float = 120.0
+    rotational_stiffness: float = 150.0
+    rotational_damping: float = 10.0
+    force_damping: float = 1500.0
+    force_proportional: float = 0.3
+    force_integral: float = 20.0
+    approach_force: float = 2.0
+    force_filter_time: float = 5e-3
+    null_space_stiffness: float = 10.0
+    null_space_damping: float = 2.0
+
+    def __post_init__(self) -> None:
+        for name in self.__dataclass_fields__:
+            value = getattr(self, name)
+            try:
+                number = float(value)
+            except (TypeError, ValueError):
+                raise InvalidGains(name, f"must be a number, got {value!r}") from None
+            if not (math.isfinite(number) and number >= 0):
+                raise InvalidGains(name, f"must be a finite non-negative number, got {value}")
+            object.__setattr__(self, name, number)
+        for name in ("force_damping", "approach_force", "translational_stiffness"):
+            if getattr(self, name) == 0:
+                raise InvalidGains(name, "must be positive")
+
+    @classmethod
+    def defaults(cls, model: RobotModel) -> HybridGains:
+        """Gains that work for an arm of the Panda's size at 1 kHz (tool mass ≈ 2–3 kg)."""
+        del model  # the defaults are in task-space units, independent of the arm
+        return cls()
+
+
+class HybridForcePositionController:
+    """Raibert–Craig hybrid control: force along a surface normal, position across it.
+
+    The selection ``S = n nᵀ`` picks the force-controlled direction (the surface normal ``n``,
+    world frame, pointing out of the surface); ``I − S`` and the orientation are
+    position-controlled. With ``f`` the normal contact force measured by the F/T sensor (the
+    environment pushing the robot along ``n``) and ``e_f = f_d − f``::
+
+        u   = sat(k_p e_f + z, ±f_a),   ż = k_i e_f  unless u is saturated (anti-windup)
+        F   = (I − S)[Kp (x_d − x) + Kd (ẋ_d − ẋ) − f_t]  −  n (u + D_f ẋ·n)
+        M   = Kr log(R_d Rᵀ) − Dr ω
+        τ   = Jᵀ [F; M] + g(q) + N τ_posture
+
+    The measured force is low-passed (time constant ``force_filter_time``) before use.
+    ``f_t`` is the measured tangential contact force (friction), fed forward so that sliding
+    does not drag the tool off its line. In free space ``e_f = f_d``: the force loop saturates
+    at ``f_a`` and the tool approaches at ``f_a / D_f`` — a guarded move, with no mode switch,
+    so making and losing contact never makes the torque jump. The integral removes the
+    steady-state force error that the proportional term alone leaves. ``N`` projects the
+    posture torque into the null space of ``Jᵀ`` (``N = I − Jᵀ (J Jᵀ + λ²I)⁻¹ J``).
+
+    Args:
+        model: The controller's model (gravity and kinematics).
+        gains: See :class:`HybridGains`.
+        control_period: Controller period [s] (integrates the force error).
+        normal: Surface normal ``n`` in the world frame (normalised here).
+        target_force: Desired normal contact force ``f_d`` [N], positive = pressing.
+    """
+
+    requires: ClassVar[Capability] = Capability.MODEL | Capability.FT_SENSOR
+
+    def __init__(
+        self,
+        model: RobotModel,
+        gains: HybridGains,
+        *,
+        control_period: float,
+        normal: ArrayLike = (0.0, 0.0, 1.0),
+        target_force: float = 10.0,
+    ) -> None:
+        if not (math.isfinite(control_period) and control_period > 0):
+            raise ValueError(f"control_period must be positive [s], got {control_period}")
+        if not (math.isfinite(target_force) and target_force >= 0):
+            raise ValueError(f"target_force must be a non-negative force [N], got {target_force}")
+        n = as_vector("normal", normal, 3)
+        if np.linalg.norm(n) < 1e-9:
+            raise ValueError("normal must be a non-zero vector")
+        self.model = model
+        self.gains = gains
+        self.control_period = float(control_period)
+        self.normal: FloatArray = n / np.linalg.norm(n)
+        self.target_force = float(target_force)
+        self._selection = np.outer(self.normal, self.normal)
+        self._position_selection = np.eye(3) - self._selection
+        self._pin_model = model.pinocchio_model
+        self._data = self._pin_model.createData()
+        self._tool = model.frame_id(model.tool_frame)
+        self._integral = 0.0
+        self._filtered_force: FloatArray | None = None
+        self._filter_gain = control_period / (control_period + gains.force_filter_time)
+
+    @property
+    def dof(self) -> int:
+        """Number of joints."""
+        return self.model.dof
+
+    @property
+    def force_integral(self) -> float:
+        """Current integral state ``z`` of the force loop [N]."""
+        return self._integral
+
+    def reset(self, state: RobotState) -> None:
+        """Clear the force integral; check the state fits the model."""
+        self.model.check_q(state.q)
+        self.model.check_v(state.v)
+        self._integral = 0.0
+        self._filtered_force = None
+
+    def compute(self, state: RobotState, ref: Reference) -> TorqueCommand:
+        """Joint torques [N·m] from the tool reference ``ref.task`` and the measured wrench."""
+        task, wrench = ref.task, state.wrench
+        if task is None:
+            raise RoboctlError("hybrid force/position control needs a tool reference (ref.task)")
+        if wrench is None:
+            raise RoboctlError("hybrid force/position control needs a measured wrench")
+        g = self.gains
+        model, data, q, v = self._pin_model, self._data, state.q, state.v
+        J = pin.computeFrameJacobian(model, data, q, self._tool, _WORLD_ALIGNED)
+        pose = data.oMf[self._tool]
+        gravity = pin.computeGeneralizedGravity(model, data, q)
+        twist = J @ v
+        n = self.normal
+
+        # Force loop along n: PI on the low-passed force, output saturated (anti-windup by
+        # clamping the integral).
+        if self._filtered_force is None:
+            self._filtered_force = np.array(wrench[:3], dtype=float)
+        self._filtered_force += self._filter_gain * (wrench[:3] - self._filtered_force)
+        contact_force = self._filtered_force
+        force_error = self.target_force - float(contact_force @ n)
+        unsaturated = g.force_proportional * force_error + self._integral
+        limit = g.approach_force + self.target_force
+        u = min(max(unsaturated, -limit), limit)
+        if u == unsaturated or (unsaturated > limit) != (force_error > 0):
+            self._integral += self.control_period * g.force_integral * force_error
+            self._integral = min(max(self._integral, -limit), limit)
+        normal_force = -(u + g.force_damping * float(twist[:3] @ n)) * n
+
+        # Position loop across n, with the measured friction force fed forward.
+        position_error = task.pose.translation - pose.translation
+        velocity_error = task.twist[:3] - twist[:3]
+        tangential = (
+            g.translational_stiffness * position_error
+            + g.translational_damping * velocity_error
+            - contact_force
+        )
+        force = self._position_selection @ tangential + normal_force
+        rotation_error = pin.log3(task.pose.rotation @ pose.rotation.T)
+        moment = g.rotational_stiffness * rotation_error - g.rotational_damping * twist[3:]
+
+        tau = J.T @ np.concatenate([force, moment]) + gravity
+        if g.null_space_stiffness > 0 or g.null_space_damping > 0:
+            posture = g.null_space_stiffness * (ref.q - q) - g.null_space_damping * v
+            JJt = J @ J.T
+            JJt[np.diag_indices(6)] += 1e-4
+            tau += posture - J.T @ np.linalg.solve(JJt, J @ posture)
+        return TorqueCommand(tau)

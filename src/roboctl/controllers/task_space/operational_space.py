@@ -1,0 +1,245 @@
+"""Operational-space control (Khatib): decoupled tool dynamics plus null-space tasks."""
+
+from __future__ import annotations
+
+from collections.abc import Sequence
+from dataclasses import dataclass
+from typing import ClassVar
+
+import numpy as np
+import pinocchio as pin
+from scipy.linalg import lapack
+
+from roboctl.controllers.controller import Capability
+from roboctl.controllers.gains import _gain_vector, _matching_sizes, _positive_number
+from roboctl.controllers.task_space.missing_task_reference import task_of
+from roboctl.controllers.task_space.null_space.null_space_task import NullSpaceTask
+from roboctl.controllers.task_space.null_space.posture import PostureTask
+from roboctl.errors import DimensionMismatch, InvalidGains
+from roboctl.models.robot_model import RobotModel
+from roboctl.types import FloatArray, Reference, RobotState, TorqueCommand
+
+_LAW = "OperationalSpaceController"
+_FIELDS = ("kp_position", "kd_position", "kp_orientation", "kd_orientation")
+
+
+@dataclass(frozen=True, kw_only=True)
+class OperationalSpaceGains:
+    """Outer-loop gains of the tool task, in acceleration units (the law multiplies them by
+    the task-space inertia ``Λ``, so they need no inertia scaling). World axes; a scalar is
+    used for all three axes.
+
+    Attributes:
+        kp_position: ``Kp`` on x, y, z [1/s²], positive, shape (3,).
+        kd_position: ``Kd`` on x, y, z [1/s], non-negative, shape (3,).
+        kp_orientation: ``Kp`` about x, y, z [1/s²], positive, shape (3,).
+        kd_orientation: ``Kd`` about x, y, z [1/s], non-negative, shape (3,).
+    """
+
+    kp_position: FloatArray
+    kd_position: FloatArray
+    kp_orientation: FloatArray
+    kd_orientation: FloatArray
+
+    def __post_init__(self) -> None:
+        vectors = {
+            name: _gain_vector(name, getattr(self, name), allow_zero=name.startswith("kd"))
+            for name in _FIELDS
+        }
+        _matching_sizes(vectors)
+        for name, vector in vectors.items():
+            if vector.size not in (1, 3):
+                raise InvalidGains(name, f"needs 1 or 3 entries (x, y, z), got {vector.size}")
+            object.__setattr__(self, name, np.broadcast_to(vector, 3).copy())
+
+    @property
+    def kp(self) -> FloatArray:
+        """``Kp`` (6,) [1/s², linear axes first]."""
+        return np.concatenate([self.kp_position, self.kp_orientation])
+
+    @property
+    def kd(self) -> FloatArray:
+        """``Kd`` (6,) [1/s, linear axes first]."""
+        return np.concatenate([self.kd_position, self.kd_orientation])
+
+    @classmethod
+    def from_natural_frequency(
+        cls,
+        position_frequency: float,
+        orientation_frequency: float | None = None,
+        damping_ratio: float = 1.0,
+    ) -> OperationalSpaceGains:
+        """``Kp = ω²`` [1/s²], ``Kd = 2ζω`` [1/s]: on an exact model each translational axis
+        obeys ``ë + 2ζω ė + ω² e = 0``, and so does the angle of a rotation error about a
+        fixed axis.
+
+        Args:
+            position_frequency: ``ω`` [rad/s] of the translational axes, positive.
+            orientation_frequency: ``ω`` [rad/s] of the rotational axes (default: the same).
+            damping_ratio: ``ζ``, non-negative (1 is critical damping).
+        """
+        omega_p = _positive_number("position_frequency", position_frequency)
+        omega_r = (
+            omega_p
+            if orientation_frequency is None
+            else _positive_number("orientation_frequency", orientation_frequency)
+        )
+        zeta = _positive_number("damping_ratio", damping_ratio, allow_zero=True)
+        return cls(
+            kp_position=np.array([omega_p**2]),
+            kd_position=np.array([2.0 * zeta * omega_p]),
+            kp_orientation=np.array([omega_r**2]),
+            kd_orientation=np.array([2.0 * zeta * omega_r]),
+        )
+
+    @classmethod
+    def defaults(cls, model: RobotModel) -> OperationalSpaceGains:
+        """Critically damped ``ω = 20`` rad/s on every task axis (``ω dt = 0.02`` at 1 kHz,
+        as computed torque's defaults). The law multiplies by ``Λ``, so no scaling by
+        ``model`` is needed; it is taken for the uniform ``defaults(model)`` interface."""
+        return cls.from_natural_frequency(20.0)
+
+
+class OperationalSpaceController:
+    """Khatib's operational-space law on the tool pose, with null-space tasks.
+
+    ``F = Λ [ẍ_d + Kd (ẋ_d − ẋ) + Kp e] + μ + p`` and ``τ = Jᵀ F + N (h + τ₀)``, where
+    ``Λ, μ, p, J, J̄`` are the tool's operational-space terms (world-aligned, linear first;
+    see :meth:`~roboctl.models.robot_model.DynamicsTerms.operational_space`),
+    ``N = I − Jᵀ J̄ᵀ`` the dynamically consistent null-space projector, ``h = C q̇ + g`` and
+    ``τ₀`` the sum of the null-space tasks' torques. Compensating ``N h`` too (the part of
+    gravity and Coriolis torques the task force does not see) makes the self-motion obey
+    ``M q̈ = N τ₀`` in the null space, driven by the tasks alone. The torque is evaluated as
+    the equivalent ``τ = h + τ₀ + Jᵀ Λ (ẍ* − J̇ q̇ − J M⁻¹ τ₀)``, which needs neither ``μ``,
+    ``p`` nor ``N`` formed (``Jᵀ μ + Jᵀ p + N h = h − Jᵀ Λ J̇ q̇``).
+
+    Pose error, world axes at the tool origin: ``e = [p_d − p; log₃(R_d Rᵀ)]`` and velocity
+    error ``ė = [v_d − v; ω_d − ω]`` with ``[v; ω] = J q̇``. On an exact model the tool's
+    acceleration is ``ẍ* = ẍ_d + Kd ė + Kp e`` whatever the null-space tasks do, so each
+    translational axis obeys ``ë + Kd ė + Kp e = 0``. For the rotation, with ``R = exp(θ k)ᵀ
+    R_d`` about a fixed world axis ``k`` and ``R_d`` at rest, ``log₃(R_d Rᵀ) = θ k`` and
+    ``ω = −θ̇ k``, so ``θ̈ + Kd θ̇ + Kp θ = 0`` (for isotropic gains or ``k`` a world axis);
+    in general the orientation loop is the PD on SO(3) with ``ė`` approximating the
+    derivative of ``log₃``.
+
+    Near a singularity ``Λ = (J M⁻¹ Jᵀ)⁻¹`` is damped as in ``operational_space()``
+    (Chiaverini's variable damping: ``λ² = max_damping (1 − (σ/threshold)²)`` below the
+    threshold on the smallest eigenvalue ``σ`` of ``Λ⁻¹``), so the torque stays bounded; the
+    task then loses exactness along the singular direction only. The ``Λ`` solve uses a
+    Cholesky factor away from singularities (one eigendecomposition only near them), which
+    keeps the tick cheap.
+
+    Args:
+        model: The model whose dynamics are used (one ``model.at(q, v)`` per tick).
+        gains: Task-space outer-loop gains [1/s², 1/s].
+        null_space_tasks: Secondary tasks whose torques are summed into ``τ₀``; ``None``
+            (default) is one :class:`PostureTask` with its default gains, which a redundant
+            arm needs to keep its self-motion damped; ``()`` for none.
+        frame: Task frame (default: the model's tool frame).
+        singular_threshold: Eigenvalue of ``Λ⁻¹`` [1/kg] below which ``Λ`` is damped.
+        max_damping: Damping ``λ²`` [1/kg] at an exact singularity.
+    """
+
+    requires: ClassVar[Capability] = Capability.MODEL
+
+    def __init__(
+        self,
+        model: RobotModel,
+        gains: OperationalSpaceGains,
+        *,
+        null_space_tasks: Sequence[NullSpaceTask] | None = None,
+        frame: str | None = None,
+        singular_threshold: float = 1e-2,
+        max_damping: float = 1e-2,
+    ) -> None:
+        if not isinstance(gains, OperationalSpaceGains):
+            raise TypeError(
+                f"gains must be OperationalSpaceGains, got {type(gains).__name__}; "
+                "use OperationalSpaceGains.defaults(model)"
+            )
+        self.model = model
+        self.gains = gains
+        self.frame = model.tool_frame if frame is None else frame
+        model.frame_id(self.frame)  # UnknownName now, not on the first tick
+        tasks = (PostureTask(model),) if null_space_tasks is None else tuple(null_space_tasks)
+        for task in tasks:
+            if not isinstance(task, NullSpaceTask):
+                raise TypeError(
+                    f"null-space task {task!r} has no torque(terms, state, ref) method and "
+                    "dof property; see roboctl.controllers.task_space.null_space"
+                )
+            if task.dof != model.dof:
+                raise DimensionMismatch("null-space task", (model.dof,), (task.dof,))
+        self.null_space_tasks: tuple[NullSpaceTask, ...] = tasks
+        self.singular_threshold = _positive_number("singular_threshold", singular_threshold)
+        self.max_damping = _positive_number("max_damping", max_damping)
+        self._kp = gains.kp
+        self._kd = gains.kd
+        self._shift = self.singular_threshold * np.eye(6)
+        self._acceleration = np.empty(6)
+        self._mass_rhs = np.zeros((model.dof, 7))
+
+    @property
+    def dof(self) -> int:
+        """Number of joints."""
+        return self.model.dof
+
+    def reset(self, state: RobotState) -> None:
+        """Check the state fits the model; the law and its tasks have no memory to clear."""
+        self.model.check_q(state.q)
+        self.model.check_v(state.v)
+
+    def compute(self, state: RobotState, ref: Reference) -> TorqueCommand:
+        """Joint torques [N·m] for the tool reference ``ref.task`` (posture: ``ref.q``)."""
+        task = task_of(ref, _LAW)
+        terms = self.model.at(state.q, state.v)
+        frame = self.frame
+        J = terms.frame_jacobian_world(frame)
+        pose = terms.frame_pose(frame)
+        desired = task.pose
+        a = self._acceleration
+        a[:3] = desired.translation
+        a[:3] -= pose.translation
+        a[3:] = pin.log3(desired.rotation @ pose.rotation.T)
+        a *= self._kp
+        a += self._kd * (task.twist - J @ state.v)
+        a += task.acceleration - terms.frame_bias_acceleration_world(frame)
+        # One Cholesky factor of M serves both M⁻¹ Jᵀ and M⁻¹ τ₀ (cheaper than forming M⁻¹).
+        rhs = self._mass_rhs
+        rhs[:, :6] = J.T
+        tau = terms.h.copy()
+        if self.null_space_tasks:
+            tau0 = self.null_space_tasks[0].torque(terms, state, ref)
+            for extra in self.null_space_tasks[1:]:
+                tau0 += extra.torque(terms, state, ref)
+            rhs[:, 6] = tau0
+            tau += tau0
+        else:
+            rhs[:, 6] = 0.0
+        factor, _ = lapack.dpotrf(terms.M)
+        solved, _ = lapack.dpotrs(factor, rhs)
+        projected = J @ solved  # [J M⁻¹ Jᵀ | J M⁻¹ τ₀]
+        a -= projected[:, 6]
+        tau += J.T @ self._solve_lambda(projected[:, :6], a)
+        return TorqueCommand(tau)
+
+    def _solve_lambda(self, Lambda_inv: FloatArray, rhs: FloatArray) -> FloatArray:
+        """``Λ rhs`` with ``Λ = (Λ⁻¹)⁻¹``, damped as ``operational_space()`` damps it.
+
+        ``Λ⁻¹ − σ_t I`` has a Cholesky factor exactly when the smallest eigenvalue of
+        ``Λ⁻¹`` exceeds the threshold ``σ_t``: then ``Λ`` is undamped and one Cholesky solve
+        of ``Λ⁻¹ x = rhs`` gives ``Λ rhs``. Otherwise the eigendecomposition sets the damping."""
+        _, shifted_info = lapack.dpotrf(Lambda_inv - self._shift)
+        if shifted_info == 0:
+            _, solution, info = lapack.dposv(Lambda_inv, rhs)
+            if info == 0:
+                result: FloatArray = solution
+                return result
+        eigenvalues, eigenvectors = np.linalg.eigh(Lambda_inv)
+        smallest = max(float(eigenvalues[0]), 0.0)
+        damping = 0.0
+        if smallest < self.singular_threshold:
+            damping = self.max_damping * (1.0 - (smallest / self.singular_threshold) ** 2)
+        inverse = eigenvalues / (eigenvalues**2 + damping)
+        result = eigenvectors @ (inverse * (eigenvectors.T @ rhs))
+        return result

@@ -1,0 +1,628 @@
+"""Scenario files: one TOML file describes a whole run.
+
+A scenario names the robot, the plant and its perturbations, the sensors, the contact
+environment, the reference (a joint trajectory or a task-space task), the estimator, the
+controller with its gains and rate, the duration and the seed. Every flag of ``roboctl run``
+maps to one field (see :data:`CLI_FIELDS`). Validation reports one line per problem with the
+field's path, what was expected and, for a misspelt key, the closest valid name; unknown keys
+are errors, never ignored.
+
+Example::
+
+    robot = "panda"
+    duration = 5.0
+
+    [plant]
+    payload_kg = 2.0
+
+    [controller]
+    name = "adaptive"
+"""
+
+from __future__ import annotations
+
+import dataclasses
+import difflib
+import enum
+import math
+import sys
+import typing
+from collections.abc import Mapping
+from dataclasses import dataclass, field
+from pathlib import Path
+from typing import Any, NamedTuple
+
+from roboctl.errors import InvalidGains, RoboctlError
+from roboctl.experiments.joint_motion import (
+    JointMotionRun,
+    JointTrajectoryKind,
+    PlantKind,
+    VelocityEstimatorKind,
+)
+from roboctl.experiments.metrics import summarize
+from roboctl.experiments.task_motion import TaskKind, TaskMotionRun
+from roboctl.plants.sensors import JointSensors
+from roboctl.runtime.run_log import RunLog
+
+if sys.version_info >= (3, 11):
+    import tomllib
+else:  # pragma: no cover - Python 3.10
+    import tomli as tomllib
+
+
+class ScenarioError(RoboctlError, ValueError):
+    """A scenario that cannot be run; one line per problem, each naming its field path.
+
+    Attributes:
+        problems: The individual one-line messages.
+    """
+
+    def __init__(self, problems: list[str]) -> None:
+        self.problems = tuple(problems)
+        super().__init__("\n".join(problems))
+
+
+@dataclass(frozen=True, kw_only=True)
+class PlantSettings:
+    """The simulated robot and the model error it carries.
+
+    Attributes:
+        kind: ``mujoco`` (realistic) or ``rigid`` (the exact rigid-body model).
+        timestep: Integration step [s].
+        friction: Simulate the robot's published joint friction.
+        mass_scale: Factor on every link mass and inertia, unknown to the controller.
+        payload_kg: Point mass at the tool [kg], unknown to the controller.
+        actuation_delay_ticks: Control ticks between a command and its effect.
+    """
+
+    kind: PlantKind = PlantKind.MUJOCO
+    timestep: float = 1e-3
+    friction: bool = True
+    mass_scale: float = 1.0
+    payload_kg: float = 0.0
+    actuation_delay_ticks: int = 0
+
+    def problems(self, path: str) -> list[str]:
+        """Range problems of these settings."""
+        return _positive(path, self, "timestep", "mass_scale") + _non_negative(
+            path, self, "payload_kg", "actuation_delay_ticks"
+        )
+
+
+@dataclass(frozen=True, kw_only=True)
+class SensorSettings:
+    """How the robot's state and the tool wrench are measured.
+
+    Attributes:
+        encoder_counts: Encoder counts per joint revolution; 0 for ideal encoders.
+        encoder_noise_rad: Position noise standard deviation [rad].
+        velocity_noise_rad_s: Velocity-reading noise standard deviation [rad/s].
+        ft_noise_n: Force-sensor noise standard deviation [N] (torques get a tenth, [N·m]).
+    """
+
+    encoder_counts: int = 0
+    encoder_noise_rad: float = 0.0
+    velocity_noise_rad_s: float = 0.0
+    ft_noise_n: float = 0.0
+
+    def problems(self, path: str) -> list[str]:
+        """Range problems of these settings."""
+        return _non_negative(
+            path, self, "encoder_counts", "encoder_noise_rad", "velocity_noise_rad_s", "ft_noise_n"
+        )
+
+    def joint_sensors(self, seed: int) -> JointSensors:
+        """The plant's joint sensor model."""
+        resolution = 2 * math.pi / self.encoder_counts if self.encoder_counts else 0.0
+        return JointSensors(
+            encoder_resolution=resolution,
+            position_noise_std=self.encoder_noise_rad,
+            velocity_noise_std=self.velocity_noise_rad_s,
+            seed=seed,
+        )
+
+
+@dataclass(frozen=True, kw_only=True)
+class EnvironmentSettings:
+    """The contact surface of contact tasks (a table under the tool).
+
+    Attributes:
+        stiffness_n_per_m: Surface stiffness [N/m].
+        damping_n_s_per_m: Surface damping [N·s/m].
+        friction: Coulomb coefficient [-].
+    """
+
+    stiffness_n_per_m: float = 5e4
+    damping_n_s_per_m: float = 200.0
+    friction: float = 0.3
+
+    def problems(self, path: str) -> list[str]:
+        """Range problems of these settings."""
+        return _positive(path, self, "stiffness_n_per_m") + _non_negative(
+            path, self, "damping_n_s_per_m", "friction"
+        )
+
+
+class NoTask(enum.Enum):
+    """Marker for "no task-space task": the run follows a joint trajectory."""
+
+    NONE = "none"
+
+
+@dataclass(frozen=True, kw_only=True)
+class ReferenceSettings:
+    """What the robot should do.
+
+    Attributes:
+        trajectory: Joint-space reference (used when ``task`` is ``none``).
+        task: ``none`` for joint motion, else a task-space task (``line``, ``circle``,
+            ``press``).
+        force_n: Target normal force of contact tasks [N].
+    """
+
+    trajectory: JointTrajectoryKind = JointTrajectoryKind.QUINTIC
+    task: TaskKind | NoTask = NoTask.NONE
+    force_n: float = 10.0
+
+    def problems(self, path: str) -> list[str]:
+        """Range problems of these settings."""
+        return _non_negative(path, self, "force_n")
+
+
+@dataclass(frozen=True, kw_only=True)
+class EstimatorSettings:
+    """The state estimator between the sensors and the controller.
+
+    Attributes:
+        velocity: Joint-velocity estimator from the encoders; ``none`` uses the plant's
+            velocity reading.
+    """
+
+    velocity: VelocityEstimatorKind = VelocityEstimatorKind.NONE
+
+    def problems(self, path: str) -> list[str]:
+        """Range problems of these settings (none)."""
+        del path
+        return []
+
+
+@dataclass(frozen=True, kw_only=True)
+class ControllerSettings:
+    """The control law.
+
+    Attributes:
+        name: Registered controller name (``roboctl.controllers.CONTROLLERS``).
+        control_period: Controller period [s], a multiple of the plant timestep.
+        gains: Gain overrides by field name of the law's gain set (scalars apply per joint).
+        trials: Learning trials (``ilc`` only).
+    """
+
+    name: str = "pd_gravity"
+    control_period: float = 1e-3
+    gains: dict[str, float] = field(default_factory=dict)
+    trials: int = 1
+
+    def problems(self, path: str) -> list[str]:
+        """Name and range problems of these settings."""
+        from roboctl.controllers.registry import CONTROLLERS
+
+        problems = _positive(path, self, "control_period", "trials")
+        if self.name not in CONTROLLERS:
+            problems.append(_unknown(f"{path}name", self.name, list(CONTROLLERS), "controller"))
+        elif self.trials > 1 and self.name != "ilc":
+            problems.append(f"{path}trials: {self.trials} trials need name = 'ilc'")
+        return problems
+
+
+@dataclass(frozen=True, kw_only=True)
+class Scenario:
+    """A complete, validated description of one run (see the module docstring).
+
+    Attributes:
+        robot: Built-in robot name or MJCF/URDF path.
+        duration: Simulated time [s].
+        seed: Seed of every random draw in the run (sensor noise).
+        plant: The simulated robot and its model error.
+        sensors: Joint and force sensing.
+        environment: The contact surface of contact tasks.
+        reference: The joint trajectory or task.
+        estimator: The state estimator.
+        controller: The control law.
+    """
+
+    robot: str = "panda"
+    duration: float = 5.0
+    seed: int = 0
+    plant: PlantSettings = field(default_factory=PlantSettings)
+    sensors: SensorSettings = field(default_factory=SensorSettings)
+    environment: EnvironmentSettings = field(default_factory=EnvironmentSettings)
+    reference: ReferenceSettings = field(default_factory=ReferenceSettings)
+    estimator: EstimatorSettings = field(default_factory=EstimatorSettings)
+    controller: ControllerSettings = field(default_factory=ControllerSettings)
+
+    def problems(self) -> list[str]:
+        """Every range or cross-field problem, one line each (empty when runnable).
+
+        Besides ranges, this loads the robot and builds the controller once, so a bad robot
+        path or an out-of-range gain is reported here, before anything runs.
+        """
+        from roboctl.controllers.registry import CONTROLLERS, task_space_controllers
+
+        problems = _positive("", self, "duration")
+        for section in _SECTIONS:
+            problems += getattr(self, section).problems(f"{section}.")
+        if problems:
+            return problems
+        task_law = CONTROLLERS[self.controller.name].task_space
+        if isinstance(self.reference.task, TaskKind) and not task_law:
+            problems.append(
+                f"controller.name: {self.controller.name!r} tracks joints, but reference.task = "
+                f"{self.reference.task.value!r} needs a task-space law; pick one of: "
+                f"{', '.join(task_space_controllers())}"
+            )
+        if not isinstance(self.reference.task, TaskKind) and task_law:
+            problems.append(
+                f"reference.task: {self.controller.name!r} tracks a tool reference; set it to "
+                f"one of: {', '.join(kind.value for kind in TaskKind)}"
+            )
+        if problems:
+            return problems
+        from roboctl.controllers.registry import build_controller
+        from roboctl.models.builtin import load_robot
+
+        try:
+            model = load_robot(self.robot)
+        except RoboctlError as e:
+            return [f"robot: {e}"]
+        try:
+            build_controller(
+                self.controller.name,
+                model,
+                control_period=self.controller.control_period,
+                gains=self.controller.gains,
+            )
+        except InvalidGains as e:
+            problems.append(f"controller.gains.{e.field}: {e}")
+        except RoboctlError as e:
+            problems.append(f"controller.gains: {e}")
+        return problems
+
+    @classmethod
+    def from_dict(cls, data: Mapping[str, Any]) -> Scenario:
+        """Build and validate a scenario from nested mappings (as TOML gives them).
+
+        Raises:
+            ScenarioError: Listing every problem found, one per line.
+        """
+        problems: list[str] = []
+        scenario = _build(cls, data, "", problems)
+        if scenario is not None and not problems:
+            problems = scenario.problems()
+        if problems or scenario is None:
+            raise ScenarioError(problems)
+        return scenario
+
+    def to_dict(self) -> dict[str, Any]:
+        """Plain nested dict (enums as their values), the inverse of :meth:`from_dict`."""
+        return _plain(self)
+
+    def to_toml(self) -> str:
+        """The scenario as TOML text."""
+        return _toml(self.to_dict())
+
+    def save(self, path: str | Path) -> Path:
+        """Write the scenario as a TOML file."""
+        path = Path(path)
+        path.write_text(self.to_toml())
+        return path
+
+    def with_overrides(self, overrides: Mapping[str, Any]) -> Scenario:
+        """A copy with dotted-path fields replaced, e.g. ``{"plant.mass_scale": 1.2}``.
+
+        Raises:
+            ScenarioError: For unknown paths or invalid values.
+        """
+        data = self.to_dict()
+        problems: list[str] = []
+        for path, value in overrides.items():
+            keys = path.split(".")
+            node: Any = data
+            schema: Any = Scenario
+            for i, key in enumerate(keys[:-1]):
+                sub = _section_type(schema, key)
+                if sub is None and not (
+                    schema is ControllerSettings and key == "gains" and i == len(keys) - 2
+                ):
+                    problems.append(_unknown(".".join(keys[: i + 1]), key, _keys(schema), "key"))
+                    break
+                node = node.setdefault(key, {})
+                schema = sub
+            else:
+                node[keys[-1]] = value
+        if problems:
+            raise ScenarioError(problems)
+        return Scenario.from_dict(data)
+
+
+#: ``roboctl run`` flags and the scenario field each one sets.
+CLI_FIELDS: dict[str, str] = {
+    "robot": "robot",
+    "duration": "duration",
+    "seed": "seed",
+    "plant": "plant.kind",
+    "timestep": "plant.timestep",
+    "no_friction": "plant.friction",
+    "mass_scale": "plant.mass_scale",
+    "payload_kg": "plant.payload_kg",
+    "actuation_delay": "plant.actuation_delay_ticks",
+    "encoder_counts": "sensors.encoder_counts",
+    "encoder_noise": "sensors.encoder_noise_rad",
+    "ft_noise": "sensors.ft_noise_n",
+    "wall_stiffness": "environment.stiffness_n_per_m",
+    "trajectory": "reference.trajectory",
+    "task": "reference.task",
+    "force_n": "reference.force_n",
+    "velocity_estimator": "estimator.velocity",
+    "controller": "controller.name",
+    "control_period": "controller.control_period",
+    "gain": "controller.gains",
+    "trials": "controller.trials",
+}
+
+
+class ScenarioResult(NamedTuple):
+    """What running a scenario produced.
+
+    Attributes:
+        log: The run log (the last trial's for learning laws).
+        metrics: Flat metrics, JSON-ready (keys with units).
+        trial_logs: Every trial's log for learning laws; empty otherwise.
+    """
+
+    log: RunLog
+    metrics: dict[str, float | list[float]]
+    trial_logs: tuple[RunLog, ...] = ()
+
+
+def load_scenario(path: str | Path) -> Scenario:
+    """Read and validate a scenario TOML file.
+
+    Raises:
+        ScenarioError: For a missing file, bad TOML or invalid fields.
+    """
+    path = Path(path)
+    if not path.is_file():
+        raise ScenarioError([f"scenario file {str(path)!r} does not exist"])
+    try:
+        data = tomllib.loads(path.read_text())
+    except tomllib.TOMLDecodeError as e:
+        raise ScenarioError([f"{path}: not valid TOML: {e}"]) from e
+    return Scenario.from_dict(data)
+
+
+def run_scenario(scenario: Scenario, *, log_path: str | Path | None = None) -> ScenarioResult:
+    """Run a scenario and compute its headline metrics.
+
+    Args:
+        scenario: A validated scenario.
+        log_path: Where to save the run log (``.npz``), if anywhere.
+    """
+    s = scenario
+    sensors = s.sensors.joint_sensors(s.seed)
+    if isinstance(s.reference.task, TaskKind):
+        task_run = TaskMotionRun(
+            robot=s.robot,
+            controller=s.controller.name,
+            task=s.reference.task,
+            duration=s.duration,
+            control_period=s.controller.control_period,
+            plant_timestep=s.plant.timestep,
+            force_n=s.reference.force_n,
+            wall_stiffness=s.environment.stiffness_n_per_m,
+            wall_damping=s.environment.damping_n_s_per_m,
+            wall_friction=s.environment.friction,
+            ft_noise=s.sensors.ft_noise_n,
+            friction=s.plant.friction,
+            gains=s.controller.gains,
+            payload_kg=s.plant.payload_kg,
+            mass_scale=s.plant.mass_scale,
+            sensors=sensors,
+            actuation_delay_ticks=s.plant.actuation_delay_ticks,
+        )
+        log, task = task_run.run(log_path=log_path)
+        metrics = _flat(summarize(log)._asdict())
+        for key in ("rms_joint_error_rad", "max_joint_error_rad", "final_joint_error_rad"):
+            metrics.pop(key)  # measured against the null-space posture: meaningless here
+        metrics.update(_flat(task._asdict()))
+        return ScenarioResult(log, metrics)
+    run = JointMotionRun(
+        robot=s.robot,
+        controller=s.controller.name,
+        duration=s.duration,
+        plant=s.plant.kind,
+        control_period=s.controller.control_period,
+        plant_timestep=s.plant.timestep,
+        friction=s.plant.friction,
+        sensors=sensors,
+        velocity_estimator=s.estimator.velocity,
+        gains=s.controller.gains,
+        payload_kg=s.plant.payload_kg,
+        mass_scale=s.plant.mass_scale,
+        trajectory=s.reference.trajectory,
+        actuation_delay_ticks=s.plant.actuation_delay_ticks,
+    )
+    if s.controller.name == "ilc":
+        result = run.run_learning(s.controller.trials)
+        log = result.logs[-1]
+        if log_path is not None:
+            log.save(log_path)
+        metrics = _flat(summarize(log)._asdict())
+        metrics["trial_rms_joint_error_rad"] = list(result.rms_joint_error_rad)
+        return ScenarioResult(log, metrics, result.logs)
+    log = run.run(log_path=log_path)
+    return ScenarioResult(log, _flat(summarize(log)._asdict()))
+
+
+# ----------------------------------------------------------------------------- internals
+
+_SECTIONS = ("plant", "sensors", "environment", "reference", "estimator", "controller")
+
+
+def _flat(values: Mapping[str, Any]) -> dict[str, float | list[float]]:
+    return {k: v for k, v in values.items() if v is not None}
+
+
+def _keys(cls: Any) -> list[str]:
+    return [f.name for f in dataclasses.fields(cls)] if dataclasses.is_dataclass(cls) else []
+
+
+def _section_type(cls: Any, key: str) -> Any:
+    if not dataclasses.is_dataclass(cls):
+        return None
+    hint = typing.get_type_hints(cls).get(key)
+    return hint if isinstance(hint, type) and dataclasses.is_dataclass(hint) else None
+
+
+def _unknown(path: str, name: str, known: list[str], what: str) -> str:
+    close = difflib.get_close_matches(name, known, n=1)
+    hint = f"; did you mean {close[0]!r}?" if close else ""
+    return f"{path}: unknown {what} {name!r}{hint} (known: {', '.join(sorted(known))})"
+
+
+def _build(cls: Any, data: Any, path: str, problems: list[str]) -> Any:
+    """``cls(**data)`` with every key and type checked; problems appended, None on failure."""
+    where = path.rstrip(".") or "scenario"
+    if not isinstance(data, Mapping):
+        problems.append(f"{where}: expected a table of settings, got {data!r}")
+        return None
+    hints = typing.get_type_hints(cls)
+    known = _keys(cls)
+    values: dict[str, Any] = {}
+    before = len(problems)
+    for key, raw in data.items():
+        if key not in known:
+            problems.append(_unknown(f"{path}{key}", key, known, "key"))
+            continue
+        value = _convert(hints[key], raw, f"{path}{key}", problems)
+        if value is not _INVALID:
+            values[key] = value
+    if len(problems) > before:
+        return None
+    return cls(**values)
+
+
+_INVALID = object()
+
+
+def _convert(hint: Any, raw: Any, path: str, problems: list[str]) -> Any:
+    """Check ``raw`` against the field type ``hint``; return the converted value."""
+    if isinstance(hint, type) and dataclasses.is_dataclass(hint):
+        built = _build(hint, raw, f"{path}.", problems)
+        return _INVALID if built is None else built
+    options = typing.get_args(hint) if typing.get_origin(hint) in (typing.Union, _UnionType) else ()
+    if options:  # e.g. TaskKind | NoTask: try the enums in turn
+        for option in options:
+            if isinstance(option, type) and issubclass(option, enum.Enum):
+                try:
+                    return option(raw)
+                except ValueError:
+                    continue
+        values = [m.value for o in options for m in o]  # type: ignore[attr-defined]
+        problems.append(f"{path}: expected one of {values}, got {raw!r}")
+        return _INVALID
+    if isinstance(hint, type) and issubclass(hint, enum.Enum):
+        try:
+            return hint(raw)
+        except ValueError:
+            values = [m.value for m in hint]
+            close = difflib.get_close_matches(str(raw), [str(v) for v in values], n=1)
+            suggestion = f"; did you mean {close[0]!r}?" if close else ""
+            problems.append(f"{path}: expected one of {values}, got {raw!r}{suggestion}")
+            return _INVALID
+    if typing.get_origin(hint) is dict:
+        if not isinstance(raw, Mapping):
+            problems.append(f"{path}: expected a table of name = number, got {raw!r}")
+            return _INVALID
+        gains: dict[str, float] = {}
+        for name, value in raw.items():
+            if isinstance(value, bool) or not isinstance(value, int | float):
+                problems.append(f"{path}.{name}: expected a number, got {value!r}")
+            else:
+                gains[str(name)] = float(value)
+        return gains
+    if hint is bool:
+        if not isinstance(raw, bool):
+            problems.append(f"{path}: expected true or false, got {raw!r}")
+            return _INVALID
+        return raw
+    if hint is int:
+        if isinstance(raw, bool) or not isinstance(raw, int):
+            problems.append(f"{path}: expected an integer, got {raw!r}")
+            return _INVALID
+        return raw
+    if hint is float:
+        if isinstance(raw, bool) or not isinstance(raw, int | float) or not math.isfinite(raw):
+            problems.append(f"{path}: expected a finite number, got {raw!r}")
+            return _INVALID
+        return float(raw)
+    if hint is str:
+        if not isinstance(raw, str):
+            problems.append(f"{path}: expected a string, got {raw!r}")
+            return _INVALID
+        return raw
+    raise TypeError(f"unsupported scenario field type {hint!r} at {path}")  # a schema bug
+
+
+_UnionType = type(int | str)
+
+
+def _positive(path: str, settings: object, *names: str) -> list[str]:
+    return [
+        f"{path}{name}: must be positive, got {getattr(settings, name)}"
+        for name in names
+        if not getattr(settings, name) > 0
+    ]
+
+
+def _non_negative(path: str, settings: object, *names: str) -> list[str]:
+    return [
+        f"{path}{name}: must be non-negative, got {getattr(settings, name)}"
+        for name in names
+        if not getattr(settings, name) >= 0
+    ]
+
+
+def _plain(value: Any) -> Any:
+    if dataclasses.is_dataclass(value) and not isinstance(value, type):
+        return {f.name: _plain(getattr(value, f.name)) for f in dataclasses.fields(value)}
+    if isinstance(value, enum.Enum):
+        return value.value
+    if isinstance(value, dict):
+        return {k: _plain(v) for k, v in value.items()}
+    return value
+
+
+def _toml(data: Mapping[str, Any]) -> str:
+    """TOML for our schema: scalars at the top, then one table per section (gains nested)."""
+    lines = [f"{k} = {_toml_value(v)}" for k, v in data.items() if not isinstance(v, dict)]
+    for section, values in data.items():
+        if not isinstance(values, dict):
+            continue
+        lines += ["", f"[{section}]"]
+        lines += [f"{k} = {_toml_value(v)}" for k, v in values.items() if not isinstance(v, dict)]
+        for sub, table in values.items():
+            if isinstance(table, dict):
+                lines += ["", f"[{section}.{sub}]"]
+                lines += [f"{k} = {_toml_value(v)}" for k, v in table.items()]
+    return "\n".join(lines) + "\n"
+
+
+def _toml_value(value: Any) -> str:
+    if isinstance(value, bool):
+        return "true" if value else "false"
+    if isinstance(value, int | float):
+        return repr(value)
+    if isinstance(value, str):
+        escaped = value.replace("\\", "\\\\").replace('"', '\\"')
+        return f'"{escaped}"'
+    raise TypeError(f"cannot write {value!r} to TOML")
