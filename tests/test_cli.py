@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import itertools
 import json
 import subprocess
 import sys
@@ -185,7 +186,7 @@ def test_ilc_reports_one_error_per_trial_and_learns(capsys):
     result = json.loads(capsys.readouterr().out)
     errors = result["trial_rms_joint_error_rad"]
     assert len(errors) == 4
-    assert all(later < earlier for earlier, later in zip(errors, errors[1:], strict=False))
+    assert all(later < earlier for earlier, later in itertools.pairwise(errors))
     assert result["rms_joint_error_rad"] == pytest.approx(errors[-1])
 
 

@@ -6,8 +6,10 @@ import argparse
 import json
 import sys
 from collections.abc import Mapping, Sequence
+from pathlib import Path
 from typing import Any
 
+import numpy as np
 import tomllib
 from rich.console import Console
 from rich.markup import escape
@@ -15,13 +17,14 @@ from rich.table import Table
 
 from roboctl.controllers.registry import CONTROLLERS
 from roboctl.errors import RoboctlError
+from roboctl.experiments.advise import advise
+from roboctl.experiments.compare import Comparison, compare
+from roboctl.experiments.demo import run_demo
 from roboctl.experiments.joint_motion import (
     JointTrajectoryKind,
     PlantKind,
     VelocityEstimatorKind,
-    demo_run,
 )
-from roboctl.experiments.metrics import summarize
 from roboctl.experiments.scenario import (
     CLI_FIELDS,
     Scenario,
@@ -29,7 +32,8 @@ from roboctl.experiments.scenario import (
     run_scenario,
 )
 from roboctl.experiments.task_motion import TaskKind
-from roboctl.models.builtin import BUILTIN_ROBOTS
+from roboctl.models.builtin import BUILTIN_ROBOTS, load_robot
+from roboctl.runtime.run_log import RunLog
 
 #: Labels of the metrics the terminal table shows, in order (JSON shows every key).
 _LABELS = {
@@ -68,16 +72,55 @@ def _parser() -> argparse.ArgumentParser:
     )
     run.add_argument("scenario", nargs="?", help="scenario TOML file (default: built in)")
     _add_scenario_flags(run)
-    run.add_argument(
+    _add_common(run)
+    run.add_argument("--log", metavar="PATH", help="save the run log (.npz) here")
+    run.add_argument("--out", metavar="DIR", help="write the log, metrics, plots and report here")
+
+    comparison = commands.add_parser(
+        "compare", help="run several controllers on one identical scenario and rank them"
+    )
+    comparison.add_argument("scenario", nargs="?", help="scenario TOML file (default: built in)")
+    comparison.add_argument(
+        "--controllers", required=True, metavar="A,B,...", help="comma-separated law names"
+    )
+    _add_scenario_flags(comparison)
+    _add_common(comparison)
+    comparison.add_argument("--out", metavar="DIR", help="write logs, metrics, plots, report")
+
+    advice = commands.add_parser(
+        "advise",
+        help="recommend a control strategy for a scenario, by rule and by measurement",
+    )
+    advice.add_argument("scenario", nargs="?", help="scenario TOML file (default: built in)")
+    _add_scenario_flags(advice)
+    _add_common(advice)
+
+    training = commands.add_parser(
+        "train", help="train a PPO or SAC policy on a roboctl environment (needs the rl extra)"
+    )
+    training.add_argument("--algo", choices=["ppo", "sac"], required=True)
+    training.add_argument("--env", required=True, metavar="ID", help="e.g. roboctl/Track-v1")
+    training.add_argument("--steps", type=int, required=True, help="environment steps")
+    training.add_argument("--out", required=True, metavar="DIR", help="where the policy goes")
+    training.add_argument("--seed", type=int, default=0)
+    training.add_argument("--robot", help="robot of the environment (default: its own)")
+
+    demo = commands.add_parser(
+        "demo", help="compare every law on the default Panda setups and write a report"
+    )
+    demo.add_argument(
+        "--out", default="roboctl-demo", metavar="DIR", help="report folder (default: %(default)s)"
+    )
+    demo.add_argument("--json", action="store_true", help="print one JSON object")
+    return parser
+
+
+def _add_common(command: argparse.ArgumentParser) -> None:
+    command.add_argument(
         "--set", action="append", default=[], metavar="PATH=VALUE", dest="settings",
         help="set any scenario field, e.g. --set plant.mass_scale=1.2 (TOML value syntax)",
     )  # fmt: skip
-    run.add_argument("--log", metavar="PATH", help="save the run log (.npz) here")
-    run.add_argument("--json", action="store_true", help="print one JSON object")
-
-    demo = commands.add_parser("demo", help="the default scenario: PD + gravity on the Panda")
-    demo.add_argument("--json", action="store_true", help="print one JSON object")
-    return parser
+    command.add_argument("--json", action="store_true", help="print one JSON object")
 
 
 def _add_scenario_flags(run: argparse.ArgumentParser) -> None:
@@ -118,6 +161,8 @@ def _add_scenario_flags(run: argparse.ArgumentParser) -> None:
     flag("gain", "override one gain, e.g. --gain kp=400 (repeatable)", action="append",
          metavar="NAME=VALUE")  # fmt: skip
     flag("trials", "learning trials for --controller ilc (default 10)", type=int)
+    flag("policy", "trained policy folder for --controller policy (roboctl train --out)",
+         metavar="DIR")  # fmt: skip
 
 
 def _overrides(args: argparse.Namespace) -> dict[str, Any]:
@@ -137,10 +182,22 @@ def _overrides(args: argparse.Namespace) -> dict[str, Any]:
             overrides[path] = value
     if args.controller == "ilc" and args.trials is None and args.scenario is None:
         overrides["controller.trials"] = 10
+    if args.policy is not None and args.control_period is None:
+        overrides["controller.control_period"] = _policy_period(args.policy)
     for item in args.settings:
         path, value = _assignment(item, "--set", numeric=False)
         overrides[path] = value
     return overrides
+
+
+def _policy_period(path: str) -> float:
+    """The control period [s] a policy was trained at (from its policy.json)."""
+    folder = Path(path) if Path(path).is_dir() else Path(path).parent
+    metadata = folder / "policy.json"
+    if not metadata.is_file():
+        raise ValueError(f"no policy.json in {str(folder)!r}; pass a `roboctl train --out` folder")
+    config = json.loads(metadata.read_text())["config"]
+    return float(config["control_period"])
 
 
 def _assignment(item: str, option: str, *, numeric: bool) -> tuple[str, Any]:
@@ -199,9 +256,109 @@ def _report(metrics: Mapping[str, Any], title: str, as_json: bool, console: Cons
     console.print(table)
 
 
-def _run(args: argparse.Namespace, console: Console) -> None:
+def _scenario(args: argparse.Namespace) -> Scenario:
     base = Scenario() if args.scenario is None else load_scenario(args.scenario)
-    scenario = base.with_overrides(_overrides(args))
+    return base.with_overrides(_overrides(args))
+
+
+def _ranking_table(comparison: Comparison, title: str) -> Table:
+    metric = comparison.metric
+    table = Table(title=title)
+    for column in ("rank", "controller", _LABELS.get(metric, metric), "max |τ| [N·m]",
+                   "compute p50 [µs]"):  # fmt: skip
+        table.add_column(escape(column), justify="left" if column == "controller" else "right")
+    for rank, entry in enumerate(comparison.ranking, start=1):
+        m = entry.metrics
+        table.add_row(
+            str(rank),
+            entry.controller,
+            f"{entry.score:.4g}",
+            f"{m.get('max_abs_torque_nm', float('nan')):.2f}",
+            f"{m.get('compute_us_p50', float('nan')):.1f}",
+        )
+    return table
+
+
+def _write_report(out: str, scenario: Scenario, runs: dict[str, RunLog], title: str) -> str:
+    """Report of ``runs`` (all on ``scenario``'s setup) in ``out``; returns the page's path."""
+    from roboctl.experiments.metrics import compute_metrics
+    from roboctl.experiments.report import write_report
+
+    model = load_robot(scenario.robot)
+    contact = scenario.reference.task is TaskKind.PRESS
+    metrics = {
+        name: compute_metrics(
+            log,
+            model,
+            target_force=scenario.reference.force_n if contact else None,
+            surface_normal=np.array([0.0, 0.0, 1.0]) if contact else None,
+        )
+        for name, log in runs.items()
+    }
+    return str(write_report(out, runs, model, title=title, metrics=metrics))
+
+
+def _compare(args: argparse.Namespace, console: Console) -> None:
+    names = [name.strip() for name in args.controllers.split(",") if name.strip()]
+    scenario = _scenario(args)
+    comparison = compare(scenario, names)
+    if args.out:
+        runs = {entry.controller: entry.log for entry in comparison.ranking}
+        page = _write_report(args.out, scenario, runs, "roboctl compare")
+        if not args.json:
+            console.print(f"report: {escape(page)}")
+    if args.json:
+        print(json.dumps(comparison.to_dict()))
+        return
+    console.print(_ranking_table(comparison, f"ranked by {comparison.metric} (lower is better)"))
+
+
+def _advise(args: argparse.Namespace, console: Console) -> None:
+    advice = advise(_scenario(args))
+    if args.json:
+        print(json.dumps(advice.to_dict()))
+        return
+    for rule in advice.rules:
+        console.print(f"• {escape(rule.fact)} → candidates: {', '.join(rule.candidates)}")
+    console.print(_ranking_table(advice.comparison, "measured on this scenario"))
+    best, ranking = advice.comparison.best, advice.comparison.ranking
+    evidence = ""
+    if len(ranking) > 1 and best.score > 0:
+        runner_up = ranking[1]
+        evidence = (
+            f": {advice.comparison.metric} {best.score:.3g} vs {runner_up.score:.3g} for "
+            f"{runner_up.controller} ({runner_up.score / best.score:.1f}× lower)"
+        )
+    console.print(f"recommendation: [bold]{best.controller}[/bold]{escape(evidence)}")
+
+
+def _train(args: argparse.Namespace, console: Console) -> None:
+    from roboctl import learning  # needs the rl extra; says so when it is missing
+
+    config = None if args.robot is None else learning.env_config(args.env, robot=args.robot)
+    if args.steps <= 0:
+        raise ValueError(f"--steps must be a positive number of steps, got {args.steps}")
+    result = learning.train(
+        learning.Algorithm(args.algo), args.env, args.steps, args.out, args.seed,
+        config=config, progress_bar=True,
+    )  # fmt: skip
+    console.print(f"policy: {escape(str(result.policy_path))} ({result.wall_time_s:.1f} s)")
+
+
+def _demo(args: argparse.Namespace, console: Console) -> None:
+    result = run_demo(args.out)
+    if args.json:
+        summary = {group: c.to_dict() for group, c in result.comparisons.items()}
+        print(json.dumps({**summary, "report": str(result.report)}))
+        return
+    for group, comparison in result.comparisons.items():
+        title = f"{group}: ranked by {comparison.metric} (lower is better)"
+        console.print(_ranking_table(comparison, title))
+    console.print(f"report: {escape(str(result.report))}")
+
+
+def _run(args: argparse.Namespace, console: Console) -> None:
+    scenario = _scenario(args)
     result = run_scenario(scenario, log_path=args.log)
     s = scenario
     what = (
@@ -210,6 +367,13 @@ def _run(args: argparse.Namespace, console: Console) -> None:
         else (s.reference.trajectory.value)
     )
     title = f"{s.controller.name} on {s.robot} ({s.plant.kind.value} plant, {what})"
+    if args.out:
+        out = Path(args.out)
+        out.mkdir(parents=True, exist_ok=True)
+        scenario.save(out / "scenario.toml")  # the exact setup, to rerun with `roboctl run`
+        page = _write_report(args.out, scenario, {s.controller.name: result.log}, title)
+        if not args.json:
+            console.print(f"report: {escape(page)}")
     _report(result.metrics, title, args.json, console)
 
 
@@ -222,12 +386,15 @@ def main(argv: Sequence[str] | None = None) -> int:
             _robots(args.json, console)
         elif args.command == "run":
             _run(args, console)
+        elif args.command == "compare":
+            _compare(args, console)
+        elif args.command == "advise":
+            _advise(args, console)
+        elif args.command == "train":
+            _train(args, console)
         else:
-            log = demo_run().run()
-            title = "demo: pd_gravity on panda (MuJoCo, Gaz friction, encoder noise)"
-            metrics = {k: v for k, v in summarize(log)._asdict().items() if v is not None}
-            _report(metrics, title, args.json, console)
-    except (RoboctlError, ValueError) as e:
+            _demo(args, console)
+    except (RoboctlError, ValueError, ImportError, FileNotFoundError) as e:
         for line in str(e).splitlines() or [type(e).__name__]:
             print(f"roboctl: error: {line}", file=sys.stderr)
         return 2

@@ -48,7 +48,9 @@ def check_controller(controller: Controller, model, rng: np.random.Generator) ->
         controller.reset(RobotState(t=0.0, q=np.zeros(model.dof + 1), v=np.zeros(model.dof + 1)))
 
 
-@pytest.mark.parametrize("name", sorted(CONTROLLERS))
+# `policy` needs a trained policy file: tests/learning/test_policy_controller.py runs the
+# same check on one.
+@pytest.mark.parametrize("name", sorted(set(CONTROLLERS) - {"policy"}))
 @pytest.mark.parametrize("robot", ROBOTS)
 def test_registered_controller_conforms(name, robot, rng):
     from .task_space.helpers import check_task_space_controller

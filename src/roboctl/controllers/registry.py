@@ -8,7 +8,7 @@ the law's gain fields, so a typo is an error listing the valid names, never sile
 from __future__ import annotations
 
 import dataclasses
-from collections.abc import Callable, Mapping
+from collections.abc import Callable, Mapping, Sequence
 from typing import Any, NamedTuple, TypeVar
 
 import numpy as np
@@ -27,6 +27,7 @@ from roboctl.controllers.joint.computed_torque import (
 from roboctl.controllers.joint.hinf import HInfinityController, HInfinityDesign
 from roboctl.controllers.joint.ilc import LearnedFeedforwardController
 from roboctl.controllers.joint.joint_impedance import JointImpedanceController, JointImpedanceGains
+from roboctl.controllers.joint.mpc import MPCController, MPCSettings
 from roboctl.controllers.joint.pd_gravity import PDGravityController
 from roboctl.controllers.joint.pid import PIDController, PIDGains
 from roboctl.controllers.joint.sliding_mode import SlidingModeController, SlidingModeGains
@@ -51,6 +52,8 @@ from roboctl.models.friction import JointFriction
 from roboctl.models.robot_model import RobotModel
 
 GainSet = TypeVar("GainSet")
+#: A gain override: one number for every joint (or axis), or one value per joint.
+GainValue = float | Sequence[float]
 
 
 class BuildContext(NamedTuple):
@@ -63,14 +66,16 @@ class BuildContext(NamedTuple):
         friction: The robot's published friction law, for laws that compensate it.
         target_force: Desired contact force [N] for force-controlling laws.
         surface_normal: Contact surface normal (world) for force-controlling laws.
+        policy: Path of a trained policy (``roboctl train --out``) for the ``policy`` law.
     """
 
     model: RobotModel
     control_period: float = 1e-3
-    gains: Mapping[str, float] = {}
+    gains: Mapping[str, GainValue] = {}
     friction: JointFriction | None = None
     target_force: float = 10.0
     surface_normal: tuple[float, float, float] = (0.0, 0.0, 1.0)
+    policy: str = ""
 
 
 class ControllerEntry(NamedTuple):
@@ -90,7 +95,7 @@ class ControllerEntry(NamedTuple):
     task_space: bool = False
 
 
-def with_overrides(defaults: GainSet, overrides: Mapping[str, float]) -> GainSet:
+def with_overrides(defaults: GainSet, overrides: Mapping[str, GainValue]) -> GainSet:
     """``defaults`` with the named fields replaced; the gain set's own validation runs again.
 
     Raises:
@@ -189,6 +194,30 @@ def _osc(context: BuildContext) -> Controller:
     return OperationalSpaceController(context.model, with_overrides(gains, context.gains))
 
 
+def _mpc(context: BuildContext) -> Controller:
+    # iLQR, 20 knots × 10 ms, re-solved every 10 ticks (100 Hz), affine policy in between.
+    settings = with_overrides(MPCSettings.defaults(context.model), context.gains)
+    return MPCController(context.model, settings, control_period=context.control_period)
+
+
+def _policy(context: BuildContext) -> Controller:
+    if not context.policy:
+        raise ValueError(
+            "controller 'policy' needs the folder a `roboctl train --out DIR` run wrote: "
+            "pass --policy DIR (scenario: controller.policy)"
+        )
+    from roboctl.learning import PolicyController  # needs the rl extra
+
+    controller: Controller = PolicyController.load(context.policy, model=context.model)
+    period = controller.control_period  # type: ignore[attr-defined]
+    if abs(period - context.control_period) > 1e-12:
+        raise ValueError(
+            f"the policy was trained at a control period of {period:g} s; set the run's "
+            f"control period to it (--control-period {period:g})"
+        )
+    return controller
+
+
 def _hybrid(context: BuildContext) -> Controller:
     gains = with_overrides(HybridGains.defaults(context.model), context.gains)
     return HybridForcePositionController(
@@ -219,6 +248,10 @@ CONTROLLERS: dict[str, ControllerEntry] = {
             "ilc",
             "iterative learning control: learned feed-forward over PD + gravity (--trials)",
             _ilc,
+        ),
+        ControllerEntry("mpc", "model predictive control (iLQR, receding horizon)", _mpc),
+        ControllerEntry(
+            "policy", "a trained RL policy (--policy DIR; needs the rl extra)", _policy
         ),
         ControllerEntry("joint_impedance", "joint PD+ impedance", _joint_impedance),
         ControllerEntry(
@@ -259,10 +292,11 @@ def build_controller(
     model: RobotModel,
     *,
     control_period: float = 1e-3,
-    gains: Mapping[str, float] | None = None,
+    gains: Mapping[str, GainValue] | None = None,
     friction: JointFriction | None = None,
     target_force: float = 10.0,
     surface_normal: tuple[float, float, float] = (0.0, 0.0, 1.0),
+    policy: str = "",
 ) -> Controller:
     """The controller called ``name`` for ``model``, default gains unless overridden.
 
@@ -274,6 +308,7 @@ def build_controller(
         friction: Friction law available for compensation.
         target_force: Desired contact force [N] for force-controlling laws.
         surface_normal: Contact surface normal (world) for force-controlling laws.
+        policy: Path of a trained policy for the ``policy`` law.
 
     Raises:
         UnknownName: For an unknown controller or gain name.
@@ -281,7 +316,7 @@ def build_controller(
     """
     entry = controller_entry(name)
     context = BuildContext(
-        model, control_period, dict(gains or {}), friction, target_force, surface_normal
+        model, control_period, dict(gains or {}), friction, target_force, surface_normal, policy
     )
     try:
         return entry.build(context)

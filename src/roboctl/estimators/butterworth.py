@@ -3,7 +3,6 @@
 from __future__ import annotations
 
 import numpy as np
-import scipy.signal
 
 from roboctl.types import FloatArray
 
@@ -37,6 +36,8 @@ class ButterworthFilter:
         self.cutoff_hz = float(cutoff_hz)
         self.sample_rate_hz = float(sample_rate_hz)
         self.order = int(order)
+        import scipy.signal  # deferred: scipy.signal takes ~1 s to import
+
         self.sos: FloatArray = scipy.signal.butter(
             order, cutoff_hz, btype="low", fs=sample_rate_hz, output="sos"
         )

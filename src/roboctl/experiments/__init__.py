@@ -1,5 +1,55 @@
-"""Experiments: metrics of closed-loop runs (scenarios, sweeps and reports come later)."""
+"""Experiments: scenarios, metrics, comparison and strategy selection, reports.
 
-from roboctl.experiments.metrics import RunSummary, summarize
+``write_report`` is imported on first use: it pulls in matplotlib, which most runs never need.
+"""
 
-__all__ = ["RunSummary", "summarize"]
+from typing import Any
+
+from roboctl.experiments.advise import Advice, advise
+from roboctl.experiments.compare import Comparison, compare
+from roboctl.experiments.metrics import (
+    Metrics,
+    RunSummary,
+    TaskSummary,
+    ToolTracking,
+    compute_metrics,
+    summarize,
+    task_summary,
+    tool_tracking,
+)
+from roboctl.experiments.scenario import (
+    Scenario,
+    ScenarioError,
+    ScenarioResult,
+    load_scenario,
+    run_scenario,
+)
+
+__all__ = [
+    "Advice",
+    "Comparison",
+    "Metrics",
+    "RunSummary",
+    "Scenario",
+    "ScenarioError",
+    "ScenarioResult",
+    "TaskSummary",
+    "ToolTracking",
+    "advise",
+    "compare",
+    "compute_metrics",
+    "load_scenario",
+    "run_scenario",
+    "summarize",
+    "task_summary",
+    "tool_tracking",
+    "write_report",
+]
+
+
+def __getattr__(name: str) -> Any:
+    if name == "write_report":
+        from roboctl.experiments.report import write_report
+
+        return write_report
+    raise AttributeError(f"module 'roboctl.experiments' has no attribute {name!r}")

@@ -13,7 +13,7 @@ import numpy as np
 from roboctl.controllers.gains import PDGains
 from roboctl.controllers.joint.ilc_update import IterativeLearningUpdate
 from roboctl.controllers.joint.pd_gravity import PDGravityController
-from roboctl.controllers.registry import build_controller, with_overrides
+from roboctl.controllers.registry import GainValue, build_controller, with_overrides
 from roboctl.estimators.estimator import Estimator
 from roboctl.estimators.finite_difference import (
     FilteredDifferenceEstimator,
@@ -99,6 +99,7 @@ class JointMotionRun:
             controller.
         trajectory: The joint reference (see :meth:`reference`).
         actuation_delay_ticks: Control ticks between a command and its effect on the plant.
+        policy: Folder of a trained policy, for the ``policy`` controller.
     """
 
     robot: str = "panda"
@@ -110,11 +111,12 @@ class JointMotionRun:
     friction: bool = True
     sensors: JointSensors = field(default_factory=JointSensors)
     velocity_estimator: VelocityEstimatorKind = VelocityEstimatorKind.NONE
-    gains: Mapping[str, float] = field(default_factory=dict)
+    gains: Mapping[str, GainValue] = field(default_factory=dict)
     payload_kg: float = 0.0
     mass_scale: float = 1.0
     trajectory: JointTrajectoryKind = JointTrajectoryKind.QUINTIC
     actuation_delay_ticks: int = 0
+    policy: str = ""
 
     def reference(self, model: RobotModel) -> Trajectory:
         """The joint reference, all within the robot's limits (checked at construction).
@@ -219,6 +221,7 @@ class JointMotionRun:
             control_period=self.control_period,
             gains=self.gains,
             friction=description.friction,
+            policy=self.policy,
         )
         plant = self.build_plant(description, model)
         self._check_duration()

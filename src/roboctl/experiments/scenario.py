@@ -193,14 +193,17 @@ class ControllerSettings:
     Attributes:
         name: Registered controller name (``roboctl.controllers.CONTROLLERS``).
         control_period: Controller period [s], a multiple of the plant timestep.
-        gains: Gain overrides by field name of the law's gain set (scalars apply per joint).
+        gains: Gain overrides by field name of the law's gain set: a number (applied to every
+            joint) or a list with one value per joint.
         trials: Learning trials (``ilc`` only).
+        policy: Folder of a trained policy (``policy`` only; ``roboctl train --out``).
     """
 
     name: str = "pd_gravity"
     control_period: float = 1e-3
-    gains: dict[str, float] = field(default_factory=dict)
+    gains: dict[str, float | list[float]] = field(default_factory=dict)
     trials: int = 1
+    policy: str = ""
 
     def problems(self, path: str) -> list[str]:
         """Name and range problems of these settings."""
@@ -212,6 +215,35 @@ class ControllerSettings:
         elif self.trials > 1 and self.name != "ilc":
             problems.append(f"{path}trials: {self.trials} trials need name = 'ilc'")
         return problems
+
+
+class ModelKnowledge(enum.Enum):
+    """How well the controller's model matches the robot, for strategy selection."""
+
+    INFERRED = "inferred"
+    """Decide from the scenario: uncertain when the plant carries payload or mass error."""
+    KNOWN = "known"
+    UNCERTAIN = "uncertain"
+    NONE = "none"
+    """No usable model: model-free laws only."""
+
+
+@dataclass(frozen=True, kw_only=True)
+class FactsSettings:
+    """What the user knows about the setup, for ``roboctl advise``.
+
+    Attributes:
+        model: How well the rigid-body model is known.
+        disturbances: Whether unmodelled disturbances (forces, torque ripple) are expected.
+    """
+
+    model: ModelKnowledge = ModelKnowledge.INFERRED
+    disturbances: bool = False
+
+    def problems(self, path: str) -> list[str]:
+        """Range problems of these settings (none)."""
+        del path
+        return []
 
 
 @dataclass(frozen=True, kw_only=True)
@@ -228,6 +260,7 @@ class Scenario:
         reference: The joint trajectory or task.
         estimator: The state estimator.
         controller: The control law.
+        facts: What is known about the setup (used by ``roboctl advise`` only).
     """
 
     robot: str = "panda"
@@ -239,6 +272,7 @@ class Scenario:
     reference: ReferenceSettings = field(default_factory=ReferenceSettings)
     estimator: EstimatorSettings = field(default_factory=EstimatorSettings)
     controller: ControllerSettings = field(default_factory=ControllerSettings)
+    facts: FactsSettings = field(default_factory=FactsSettings)
 
     def problems(self) -> list[str]:
         """Every range or cross-field problem, one line each (empty when runnable).
@@ -280,11 +314,12 @@ class Scenario:
                 model,
                 control_period=self.controller.control_period,
                 gains=self.controller.gains,
+                policy=self.controller.policy,
             )
         except InvalidGains as e:
             problems.append(f"controller.gains.{e.field}: {e}")
-        except RoboctlError as e:
-            problems.append(f"controller.gains: {e}")
+        except (RoboctlError, ValueError, FileNotFoundError, ImportError) as e:
+            problems.append(f"controller: {e}")
         return problems
 
     @classmethod
@@ -298,13 +333,14 @@ class Scenario:
         scenario = _build(cls, data, "", problems)
         if scenario is not None and not problems:
             problems = scenario.problems()
-        if problems or scenario is None:
+        if problems or not isinstance(scenario, Scenario):
             raise ScenarioError(problems)
         return scenario
 
     def to_dict(self) -> dict[str, Any]:
         """Plain nested dict (enums as their values), the inverse of :meth:`from_dict`."""
-        return _plain(self)
+        plain: dict[str, Any] = _plain(self)
+        return plain
 
     def to_toml(self) -> str:
         """The scenario as TOML text."""
@@ -367,6 +403,7 @@ CLI_FIELDS: dict[str, str] = {
     "control_period": "controller.control_period",
     "gain": "controller.gains",
     "trials": "controller.trials",
+    "policy": "controller.policy",
 }
 
 
@@ -450,6 +487,7 @@ def run_scenario(scenario: Scenario, *, log_path: str | Path | None = None) -> S
         mass_scale=s.plant.mass_scale,
         trajectory=s.reference.trajectory,
         actuation_delay_ticks=s.plant.actuation_delay_ticks,
+        policy=s.controller.policy,
     )
     if s.controller.name == "ilc":
         result = run.run_learning(s.controller.trials)
@@ -465,7 +503,9 @@ def run_scenario(scenario: Scenario, *, log_path: str | Path | None = None) -> S
 
 # ----------------------------------------------------------------------------- internals
 
-_SECTIONS = ("plant", "sensors", "environment", "reference", "estimator", "controller")
+_SECTIONS = (
+    "plant", "sensors", "environment", "reference", "estimator", "controller", "facts",
+)  # fmt: skip
 
 
 def _flat(values: Mapping[str, Any]) -> dict[str, float | list[float]]:
@@ -527,7 +567,7 @@ def _convert(hint: Any, raw: Any, path: str, problems: list[str]) -> Any:
                     return option(raw)
                 except ValueError:
                     continue
-        values = [m.value for o in options for m in o]  # type: ignore[attr-defined]
+        values = [m.value for o in options for m in o]
         problems.append(f"{path}: expected one of {values}, got {raw!r}")
         return _INVALID
     if isinstance(hint, type) and issubclass(hint, enum.Enum):
@@ -543,12 +583,17 @@ def _convert(hint: Any, raw: Any, path: str, problems: list[str]) -> Any:
         if not isinstance(raw, Mapping):
             problems.append(f"{path}: expected a table of name = number, got {raw!r}")
             return _INVALID
-        gains: dict[str, float] = {}
+        gains: dict[str, float | list[float]] = {}
         for name, value in raw.items():
-            if isinstance(value, bool) or not isinstance(value, int | float):
-                problems.append(f"{path}.{name}: expected a number, got {value!r}")
-            else:
+            if _is_number(value):
                 gains[str(name)] = float(value)
+            elif isinstance(value, list) and value and all(_is_number(v) for v in value):
+                gains[str(name)] = [float(v) for v in value]  # one value per joint
+            else:
+                problems.append(
+                    f"{path}.{name}: expected a number or a list of numbers (one per joint), "
+                    f"got {value!r}"
+                )
         return gains
     if hint is bool:
         if not isinstance(raw, bool):
@@ -574,6 +619,10 @@ def _convert(hint: Any, raw: Any, path: str, problems: list[str]) -> Any:
 
 
 _UnionType = type(int | str)
+
+
+def _is_number(value: Any) -> bool:
+    return isinstance(value, int | float) and not isinstance(value, bool) and math.isfinite(value)
 
 
 def _positive(path: str, settings: object, *names: str) -> list[str]:
@@ -622,6 +671,8 @@ def _toml_value(value: Any) -> str:
         return "true" if value else "false"
     if isinstance(value, int | float):
         return repr(value)
+    if isinstance(value, list):
+        return "[" + ", ".join(_toml_value(v) for v in value) + "]"
     if isinstance(value, str):
         escaped = value.replace("\\", "\\\\").replace('"', '\\"')
         return f'"{escaped}"'

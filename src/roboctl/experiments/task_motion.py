@@ -11,14 +11,14 @@ from pathlib import Path
 import numpy as np
 import pinocchio as pin
 
-from roboctl.controllers.registry import build_controller
+from roboctl.controllers.registry import GainValue, build_controller
 from roboctl.experiments.metrics import TaskSummary as TaskSummary
 from roboctl.experiments.metrics import task_summary as task_summary
 from roboctl.models.builtin import robot_description
 from roboctl.models.robot_model import Payload, RobotModel
 from roboctl.plants.contact import table
-from roboctl.plants.force_sensor import ForceTorqueSensor
 from roboctl.plants.delayed_plant import DelayedPlant
+from roboctl.plants.force_sensor import ForceTorqueSensor
 from roboctl.plants.mujoco_plant import MujocoPlant
 from roboctl.plants.plant import Plant
 from roboctl.plants.sensors import JointSensors
@@ -89,7 +89,7 @@ class TaskMotionRun:
     wall_stiffness: float = 5e4
     ft_noise: float = 0.0
     friction: bool = True
-    gains: Mapping[str, float] = field(default_factory=dict)
+    gains: Mapping[str, GainValue] = field(default_factory=dict)
     payload_kg: float = 0.0
     mass_scale: float = 1.0
     wall_damping: float = 200.0

@@ -10,10 +10,8 @@ import warnings
 from dataclasses import dataclass
 from typing import Any, ClassVar, NamedTuple
 
-import control
 import numpy as np
 import pinocchio as pin
-import slycot
 from numpy.linalg import LinAlgError
 
 from roboctl.controllers.controller import Capability
@@ -160,6 +158,7 @@ class HInfinitySynthesis(NamedTuple):
 
 
 def _weights(design: HInfinityDesign) -> tuple[Any, Any, Any]:
+    import control  # deferred: python-control takes ~1.5 s to import
     wb, wt = design.bandwidth, design.rolloff_frequency
     w1 = control.ss(
         control.tf(
@@ -188,6 +187,7 @@ def _crossover(kp: float, kd: float, controller: Any, bandwidth: float) -> float
 
 @functools.lru_cache(maxsize=32)
 def _synthesize(design: HInfinityDesign) -> HInfinitySynthesis:
+    import control  # deferred: python-control takes ~1.5 s to import
     start = time.perf_counter()
     wb = design.bandwidth
     kp, kd = wb * wb, 2.0 * wb
@@ -226,6 +226,8 @@ def _synthesize(design: HInfinityDesign) -> HInfinitySynthesis:
 def _central_controller(plant: Any, gamma_optimal: float) -> tuple[Any, float]:
     """The central controller for γ slightly above the optimum (slycot's SB10AD, job 4:
     python-control's ``hinfsyn`` always returns the ill-conditioned γ_opt controller)."""
+    import control  # deferred: python-control takes ~1.5 s to import
+    import slycot
     n, m, p = plant.nstates, plant.ninputs, plant.noutputs
     failure: Exception | None = None
     for backoff in _GAMMA_BACKOFFS:
@@ -292,6 +294,8 @@ class HInfinityController:
         self.design = design
         self.control_period = period
         self.synthesis = design.synthesize()
+        import control  # deferred: python-control takes ~1.5 s to import
+
         self.discrete_controller = control.c2d(self.synthesis.controller, period, method="tustin")
         dof, order = model.dof, self.discrete_controller.nstates
         self.controller_order: int = order

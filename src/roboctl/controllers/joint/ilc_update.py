@@ -7,7 +7,6 @@ from dataclasses import dataclass, field
 from typing import Protocol
 
 import numpy as np
-from scipy import signal
 
 from roboctl._validation import ArrayLike
 from roboctl.controllers.gains import PDGains, _gain_vector
@@ -250,6 +249,8 @@ class IterativeLearningUpdate:
                 f"Q-filter cutoff {cutoff_hz:g} Hz is not below the Nyquist frequency "
                 f"{sample_rate / 2:g} Hz of the {sample_rate:g} Hz control rate; lower cutoff_hz"
             )
+        from scipy import signal  # deferred: scipy.signal takes ~1 s to import
+
         b, a = signal.butter(self.filter_order, cutoff_hz, fs=sample_rate)
         # Gustafsson's initial conditions, not filtfilt's default edge padding: padding by odd
         # reflection makes the filter, as a map on the whole trial, amplify signals near the

@@ -1,0 +1,131 @@
+"""Safety benchmark: the safety wrapper's per-tick overhead, and a 1 kHz loop over UDP.
+
+Run: python benchmarks/bench_safety.py [--duration 10] [--json]
+
+Overhead: median and p99 of individually timed ``compute`` calls on panda, guarded minus bare,
+for a constant-torque law (the wrapper's own cost) and for computed torque. The UDP loop runs
+``ComputedTorqueController`` behind the safety layer against ``robot_server`` (MuJoCo at
+1 kHz in wall-clock time, another process) and reports what the client sees: deadline
+misses, the period error between states, and packets lost or late. The machine is shared:
+quote medians, and expect the tails to reflect the load.
+"""
+
+from __future__ import annotations
+
+import argparse
+import json
+import sys
+from pathlib import Path
+from typing import ClassVar
+
+import numpy as np
+from rich.console import Console
+from rich.table import Table
+
+from roboctl.controllers import Capability, ComputedTorqueController, ComputedTorqueGains
+from roboctl.models import load_robot
+from roboctl.runtime.remote_run import run_remote
+from roboctl.runtime.safety import SafetyController
+from roboctl.trajectories import QuinticTrajectory
+from roboctl.types import Reference, RobotState, TorqueCommand
+
+sys.path.insert(0, str(Path(__file__).parent))
+from bench_foundation import per_call_us
+
+
+class ConstantTorque:
+    """The cheapest possible law: the wrapper's cost stands out."""
+
+    requires: ClassVar[Capability] = Capability.MODEL
+
+    def __init__(self, tau: np.ndarray) -> None:
+        self.command = TorqueCommand(tau)
+        self.dof = tau.size
+
+    def reset(self, state: RobotState) -> None:
+        """Nothing to clear."""
+
+    def compute(self, state: RobotState, ref: Reference) -> TorqueCommand:
+        """The same torque every tick."""
+        return self.command
+
+
+def overhead_rows() -> dict[str, tuple[float, float]]:
+    model = load_robot("panda")
+    rng = np.random.default_rng(0)
+    q = model.home + rng.uniform(-0.2, 0.2, 7)
+    v = rng.uniform(-0.5, 0.5, 7)
+    ref = Reference(t=0.0, q=model.home, v=np.zeros(7), a=np.zeros(7))
+    rows: dict[str, tuple[float, float]] = {}
+    for name, inner in (
+        ("constant torque", ConstantTorque(model.gravity(q))),
+        ("computed torque", ComputedTorqueController(model, ComputedTorqueGains.defaults(model))),
+    ):
+        guarded = SafetyController(inner, model)
+        guarded.reset(RobotState(t=0.0, q=q, v=v))
+        tick = [0]
+
+        def run(controller=inner, tick=tick) -> None:
+            # A fresh timestamp every call, so the sensor watchdog sees new readings.
+            tick[0] += 1
+            controller.compute(RobotState(t=tick[0] * 1e-3, q=q, v=v), ref)
+
+        bare = per_call_us(run)
+        wrapped = per_call_us(lambda g=guarded: run(g))
+        assert guarded.trips == (), guarded.trips
+        rows[f"{name}: bare"] = bare
+        rows[f"{name}: guarded"] = wrapped
+        rows[f"{name}: overhead"] = (wrapped[0] - bare[0], wrapped[1] - bare[1])
+    return rows
+
+
+def main() -> None:
+    parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    parser.add_argument("--duration", type=float, default=10.0, help="UDP loop length [s]")
+    parser.add_argument("--json", action="store_true", help="print one JSON object")
+    args = parser.parse_args()
+
+    rows = overhead_rows()
+    model = load_robot("panda")
+    controller = ComputedTorqueController(model, ComputedTorqueGains.defaults(model))
+    goal = model.home + 0.3
+    trajectory = QuinticTrajectory(model.home, goal, max(args.duration - 0.5, 0.5))
+    result = run_remote("panda", controller, trajectory, duration=args.duration)
+    p50, p99, worst = result.period_error_percentiles_us()
+    udp = {
+        "ticks": result.ticks,
+        "deadline_misses": result.link.deadline_misses,
+        "period_error_p50_us": p50,
+        "period_error_p99_us": p99,
+        "period_error_max_us": worst,
+        "states_lost": result.link.states_lost,
+        "states_late": result.link.states_late,
+        "ticks_extrapolated": result.link.ticks_extrapolated,
+        "commands_missed_at_server": None
+        if result.server is None
+        else result.server.commands_missed,
+        "server_overruns": None if result.server is None else result.server.overruns,
+        "trips": len(result.trips),
+        "fault": result.fault,
+    }
+    if args.json:
+        print(json.dumps({"per_call_us": rows, "udp_loop": udp}))
+        return
+    console = Console()
+    table = Table(title="Safety wrapper on panda (per compute call)")
+    table.add_column("")
+    table.add_column("median [µs]", justify="right")
+    table.add_column("p99 [µs]", justify="right")
+    for name, (median, p99_us) in rows.items():
+        table.add_row(name, f"{median:.2f}", f"{p99_us:.2f}")
+    console.print(table)
+    loop = Table(title=f"Computed torque over UDP at 1 kHz, {args.duration:g} s (client view)")
+    loop.add_column("")
+    loop.add_column("value", justify="right")
+    for name, value in udp.items():
+        loop.add_row(name, f"{value:.1f}" if isinstance(value, float) else str(value))
+    console.print(loop)
+
+
+if __name__ == "__main__":
+    main()

@@ -1,0 +1,214 @@
+"""train(): a stable-baselines3 run on a roboctl environment, evaluated and saved."""
+
+from __future__ import annotations
+
+import json
+import logging
+import time
+from pathlib import Path
+from typing import Any, NamedTuple
+
+import gymnasium as gym
+import torch
+from stable_baselines3 import PPO, SAC
+from stable_baselines3.common.base_class import BaseAlgorithm
+from stable_baselines3.common.callbacks import BaseCallback, EvalCallback
+from stable_baselines3.common.env_util import make_vec_env
+
+from roboctl.learning.algorithm import Algorithm
+from roboctl.learning.env_config import EnvConfig
+from roboctl.learning.policy_controller import POLICY_ARCHIVE, POLICY_METADATA
+from roboctl.learning.progress import RichProgressCallback
+from roboctl.learning.registration import env_config, make_env, register_environments
+
+logger = logging.getLogger(__name__)
+
+#: Seed offset of the evaluation environment: it never replays a training episode.
+_EVAL_SEED_OFFSET = 10_000
+
+
+class TrainingResult(NamedTuple):
+    """What a training run wrote and how long it took.
+
+    Attributes:
+        out_dir: The output folder (pass it to ``PolicyController.load``).
+        policy_path: The final policy (``policy.zip``).
+        best_policy_path: The best policy of the periodic evaluation (``best_model.zip``),
+            ``None`` if no evaluation ran.
+        metadata_path: ``policy.json``: algorithm, environment id, seed and config.
+        steps: Environment steps trained.
+        wall_time_s: Wall time of the training [s].
+        last_eval_mean_reward: Mean return of the last periodic evaluation, ``None`` if none.
+    """
+
+    out_dir: Path
+    policy_path: Path
+    best_policy_path: Path | None
+    metadata_path: Path
+    steps: int
+    wall_time_s: float
+    last_eval_mean_reward: float | None
+
+
+def train(
+    algo: Algorithm,
+    env_id: str,
+    steps: int,
+    out_dir: str | Path,
+    seed: int = 0,
+    *,
+    config: EnvConfig | None = None,
+    n_envs: int = 1,
+    eval_every: int | None = None,
+    eval_episodes: int = 3,
+    progress_bar: bool = False,
+    hidden_layers: tuple[int, ...] = (64, 64),
+    learning_rate: float = 1e-3,
+    torch_threads: int = 1,
+) -> TrainingResult:
+    """Train ``algo`` on ``env_id`` for ``steps`` environment steps and save the policy.
+
+    Writes ``policy.zip`` (final), ``best_model.zip`` and ``evaluations.npz`` (periodic
+    evaluation on a separately seeded environment) and ``policy.json`` (what
+    ``PolicyController.load`` needs) to ``out_dir``.
+
+    Residual policies start as exactly their base controller: the action head's weights and
+    bias are zeroed, so the mean residual is 0 until learning moves it (residual policy
+    learning, Silver et al. 2018), and an early stop never does worse than the base law.
+
+    Args:
+        algo: PPO or SAC.
+        env_id: A registered id (``roboctl/Track-v1``, ...).
+        steps: Training budget [environment steps, all copies together], positive.
+        out_dir: Output folder (created).
+        seed: Seed of the algorithm and of the environments (copy ``i`` gets ``seed + i``).
+        config: Replaces the id's default config (robot, plant, randomisation, ...).
+        n_envs: Environment copies stepped together (a DummyVecEnv).
+        eval_every: Evaluate every this many steps; default ``steps // 5``; 0 for never.
+        eval_episodes: Episodes per evaluation.
+        progress_bar: Show a rich progress bar on the terminal (for the CLI).
+        hidden_layers: Hidden layer widths of the actor and the critic.
+        learning_rate: Adam step size.
+        torch_threads: Threads torch may use while training (restored afterwards); small
+            networks run fastest on one.
+
+    Raises:
+        UnknownName: For an unregistered id.
+        ValueError: For a non-positive budget or copy count.
+    """
+    register_environments()
+    if steps < 1 or n_envs < 1:
+        raise ValueError(f"steps and n_envs must be positive, got steps={steps}, n_envs={n_envs}")
+    if not isinstance(algo, Algorithm):
+        raise TypeError(f"algo must be an Algorithm member (PPO or SAC), got {algo!r}")
+    config = config if config is not None else env_config(env_id)
+    out = Path(out_dir)
+    out.mkdir(parents=True, exist_ok=True)
+
+    # A factory rather than the id: make_vec_env would ask an id for an rgb_array renderer.
+    def factory() -> gym.Env:
+        return make_env(env_id, config)
+
+    env = make_vec_env(factory, n_envs=n_envs, seed=seed)
+    eval_every = max(steps // 5, 1) if eval_every is None else eval_every
+    callbacks: list[BaseCallback] = []
+    evaluation: EvalCallback | None = None
+    if eval_every > 0:
+        eval_env = make_vec_env(factory, n_envs=1, seed=seed + _EVAL_SEED_OFFSET)
+        evaluation = EvalCallback(
+            eval_env,
+            n_eval_episodes=eval_episodes,
+            eval_freq=max(eval_every // n_envs, 1),
+            log_path=str(out),
+            best_model_save_path=str(out),
+            deterministic=True,
+            verbose=0,
+        )
+        callbacks.append(evaluation)
+    if progress_bar:
+        callbacks.append(RichProgressCallback(steps, f"{algo.value} on {env_id}"))
+
+    threads = torch.get_num_threads()
+    torch.set_num_threads(torch_threads)
+    try:
+        model = _build(algo, env, seed, hidden_layers, learning_rate, steps, n_envs)
+        if config.action_mode.is_residual:
+            _zero_action_head(model, algo)
+        start = time.perf_counter()
+        model.learn(total_timesteps=steps, callback=callbacks)
+        wall_time = time.perf_counter() - start
+    finally:
+        torch.set_num_threads(threads)
+    policy_path = out / POLICY_ARCHIVE
+    model.save(policy_path)
+    metadata_path = out / POLICY_METADATA
+    metadata = {
+        "algorithm": algo.value,
+        "env_id": env_id,
+        "seed": seed,
+        "steps": steps,
+        "config": json.loads(config.to_json()),
+    }
+    metadata_path.write_text(json.dumps(metadata, indent=2))
+    best = out / "best_model.zip"
+    last_reward = None
+    if evaluation is not None and evaluation.evaluations_results:
+        last_reward = float(sum(evaluation.evaluations_results[-1]) / eval_episodes)
+    logger.info("trained %s on %s for %d steps in %.1f s", algo.value, env_id, steps, wall_time)
+    return TrainingResult(
+        out_dir=out,
+        policy_path=policy_path,
+        best_policy_path=best if best.is_file() else None,
+        metadata_path=metadata_path,
+        steps=steps,
+        wall_time_s=wall_time,
+        last_eval_mean_reward=last_reward,
+    )
+
+
+def _build(
+    algo: Algorithm,
+    env: Any,
+    seed: int,
+    hidden_layers: tuple[int, ...],
+    learning_rate: float,
+    steps: int,
+    n_envs: int,
+) -> BaseAlgorithm:
+    layers = list(hidden_layers)
+    if algo is Algorithm.SAC:
+        return SAC(
+            "MlpPolicy",
+            env,
+            learning_rate=learning_rate,
+            # Random actions first fill the buffer; a tenth of a small budget, at most 1000.
+            learning_starts=min(1000, steps // 10),
+            batch_size=128,
+            gamma=0.98,
+            policy_kwargs={"net_arch": layers},
+            seed=seed,
+            device="cpu",
+            verbose=0,
+        )
+    # Rollouts of at most 1024 steps per copy, never longer than the budget.
+    n_steps = max(min(1024, steps // n_envs), 16)
+    return PPO(
+        "MlpPolicy",
+        env,
+        learning_rate=learning_rate,
+        n_steps=n_steps,
+        batch_size=min(64, n_steps * n_envs),
+        gamma=0.98,
+        policy_kwargs={"net_arch": {"pi": layers, "vf": layers}},
+        seed=seed,
+        device="cpu",
+        verbose=0,
+    )
+
+
+def _zero_action_head(model: BaseAlgorithm, algo: Algorithm) -> None:
+    policy: Any = model.policy
+    head = policy.actor.mu if algo is Algorithm.SAC else policy.action_net
+    with torch.no_grad():
+        head.weight.zero_()
+        head.bias.zero_()

@@ -1,0 +1,393 @@
+"""SafetyController: the safety layer, wrapped around any controller."""
+
+from __future__ import annotations
+
+import logging
+import math
+import time
+from collections.abc import Callable
+from typing import ClassVar
+
+import numpy as np
+
+from roboctl.controllers.controller import Capability, Controller
+from roboctl.errors import DimensionMismatch, NonFiniteValue
+from roboctl.models.robot_model import RobotModel
+from roboctl.runtime.safety_events import SafetyState, SafetyTrip, TripSource
+from roboctl.runtime.safety_limits import SafetyLimits
+from roboctl.types import FloatArray, Reference, RobotState, TorqueCommand
+
+logger = logging.getLogger(__name__)
+
+
+class SafetyController:
+    """Guards every torque the wrapped controller asks for; a Controller itself.
+
+    Each tick, while ``ARMED``:
+
+    1. **Sensor watchdog**: a reading no newer than the last one (same ``state.t``) for
+       ``limits.stale_sensor_ticks`` ticks in a row trips.
+    2. **State guard**: NaN/inf in ``q``, ``v`` or the reference trips; a joint at its hard
+       position limit or beyond its velocity limit trips; inside the ``position_margin`` band
+       a virtual wall adds a repulsive torque. With ``state.wrench`` present (the wrapped
+       controller requires ``FT_SENSOR``), a tool force or moment beyond ``force_max`` /
+       ``moment_max`` (or non-finite) trips.
+    3. **Command guard**: the wrapped controller raising, returning anything but an
+       ``(n,)`` array, or returning NaN/inf trips; with a ``compute_deadline``, overrunning it
+       ``overrun_ticks`` times in a row trips (each overrun is counted in :attr:`overruns`).
+    4. **Limiter**: every torque that leaves the layer — in every state — is saturated to
+       ``±torque_max`` and rate-limited to ``torque_rate_max · control_period`` per tick.
+
+    A trip records a :class:`SafetyTrip`, logs a warning and switches to ``HOLDING``:
+    ``τ = g(q) − D q̇`` (the last finite state's ``q``; the velocity term only while ``q̇`` is
+    finite), the wrapped controller no longer called. After ``hold_ticks`` ticks the layer
+    goes to ``STOPPED`` (zero torque, ramped at the rate limit). Only :meth:`recover` or
+    :meth:`reset` re-arm it; faults the loop sees (a lost robot link, an executor overrun)
+    are reported through :meth:`trip`. A NaN torque never leaves the layer.
+
+    At ``reset`` the rate limiter starts from ``g(q)`` (saturated): the torque that holds the
+    arm where it is, as a robot releasing its brakes under gravity compensation does.
+
+    Args:
+        inner: The controller to guard; ``requires`` is the instance's ``inner.requires``.
+        model: The robot model (for the safe hold's gravity term).
+        limits: Bounds to enforce; ``SafetyLimits.from_model(model)`` by default.
+        control_period: Tick period [s] the torque-rate limit is applied over.
+        clock: Wall clock [s] timing ``compute`` against the deadline.
+
+    Raises:
+        DimensionMismatch: If ``inner``, ``model`` and ``limits`` disagree on the joints.
+        ValueError: If ``control_period`` is not a positive number of seconds.
+    """
+
+    requires: ClassVar[Capability] = Capability.MODEL
+
+    def __init__(
+        self,
+        inner: Controller,
+        model: RobotModel,
+        limits: SafetyLimits | None = None,
+        *,
+        control_period: float = 1e-3,
+        clock: Callable[[], float] = time.perf_counter,
+    ) -> None:
+        if not isinstance(inner, Controller):
+            raise TypeError(f"inner must be a Controller, got {type(inner).__name__}")
+        if inner.dof != model.dof:
+            raise DimensionMismatch("inner controller joints", (model.dof,), (inner.dof,))
+        limits = SafetyLimits.from_model(model) if limits is None else limits
+        if limits.dof != model.dof:
+            raise DimensionMismatch("safety limits", (model.dof,), (limits.dof,))
+        if not (math.isfinite(control_period) and control_period > 0):
+            raise ValueError(
+                f"control_period must be a positive number of seconds, got {control_period}"
+            )
+        self.inner = inner
+        self.model = model
+        self.limits = limits
+        self.control_period = float(control_period)
+        # The protocol declares `requires` per class; a wrapper needs what its part needs, so
+        # the instance shadows the class value (the runtime reads `controller.requires`).
+        object.__setattr__(self, "requires", inner.requires)
+        self._clock = clock
+        n = model.dof
+        self._shape = (n,)
+        self._tau_max = limits.torque_max
+        self._neg_tau_max = -limits.torque_max
+        self._delta_max = limits.torque_rate_max * self.control_period
+        self._rate_limited = bool(np.isfinite(self._delta_max).any())
+        margin = limits.position_margin
+        self._hard_lo, self._hard_hi = limits.position_min, limits.position_max
+        self._soft_lo_array = limits.position_min + margin
+        self._soft_hi_array = limits.position_max - margin
+        # Python lists: one zip over seven floats beats several NumPy reductions per tick.
+        self._fast_bounds = list(
+            zip(
+                self._soft_lo_array.tolist(),
+                self._soft_hi_array.tolist(),
+                (-limits.velocity_max).tolist(),
+                limits.velocity_max.tolist(),
+                strict=True,
+            )
+        )
+        self._force_max_sq = limits.force_max**2
+        self._moment_max_sq = limits.moment_max**2
+        self._check_wrench = math.isfinite(limits.force_max) or math.isfinite(limits.moment_max)
+        self._timed = math.isfinite(limits.compute_deadline)
+        self._zero = np.zeros(n)
+        self._mode = SafetyState.ARMED
+        self._trips: list[SafetyTrip] = []
+        self._last_tau: FloatArray = self._zero
+        self._last_q: FloatArray = model.home.copy()
+        self._last_v: FloatArray = self._zero
+        self._last_t = -math.inf
+        self._tick = 0
+        self._stale = 0
+        self._overrun_streak = 0
+        self._hold_count = 0
+        self._pending: tuple[TripSource, str] = (TripSource.EXTERNAL, "")
+        self.overruns = 0
+        """Ticks whose ``compute`` overran ``limits.compute_deadline`` since ``reset``."""
+
+    # ------------------------------------------------------------------------- protocol
+
+    @property
+    def dof(self) -> int:
+        """Number of joints."""
+        return self.model.dof
+
+    @property
+    def mode(self) -> SafetyState:
+        """Where the state machine is (ARMED, HOLDING, STOPPED)."""
+        return self._mode
+
+    @property
+    def trips(self) -> tuple[SafetyTrip, ...]:
+        """Every trip since ``reset``, oldest first."""
+        return tuple(self._trips)
+
+    def reset(self, state: RobotState) -> None:
+        """Reset the wrapped controller, re-arm, forget trips and counters, and start the
+        rate limiter from ``g(q)``.
+
+        Raises:
+            DimensionMismatch: If ``state`` does not fit the robot.
+            NonFiniteValue: If ``state.q`` or ``state.v`` is not finite.
+        """
+        q = self.model.check_q(state.q)
+        v = self.model.check_v(state.v)
+        if not (np.isfinite(q).all() and np.isfinite(v).all()):
+            raise NonFiniteValue("state.q" if not np.isfinite(q).all() else "state.v", q)
+        self.inner.reset(state)
+        self._mode = SafetyState.ARMED
+        self._trips.clear()
+        g = self.model.gravity(q)
+        self._last_tau = np.minimum(np.maximum(g, self._neg_tau_max), self._tau_max)
+        self._last_q, self._last_v = q.copy(), v.copy()
+        self._last_t = -math.inf
+        self._tick = 0
+        self._stale = 0
+        self._overrun_streak = 0
+        self._hold_count = 0
+        self.overruns = 0
+
+    def compute(self, state: RobotState, ref: Reference) -> TorqueCommand:
+        """Guarded joint torques [N·m]: the wrapped controller's while armed, the safe hold's
+        or zero otherwise; always finite, saturated and rate-limited."""
+        tick = self._tick
+        self._tick = tick + 1
+        if self._mode is not SafetyState.ARMED:
+            return self._fallback(state)
+        t = state.t
+        if t > self._last_t:
+            self._stale = 0
+            self._last_t = t
+        else:
+            self._stale += 1
+            if self._stale >= self.limits.stale_sensor_ticks:
+                return self._trip(
+                    state,
+                    TripSource.SENSOR_WATCHDOG,
+                    f"no new sensor reading for {self._stale} ticks (timestamp stuck at "
+                    f"{self._last_t:.6f} s)",
+                )
+        q, v = state.q, state.v
+        qs, vs = q.tolist(), v.tolist()
+        if not math.isfinite(sum(qs) + sum(vs)):
+            name = "q" if not math.isfinite(sum(qs)) else "v"
+            return self._trip(state, TripSource.NON_FINITE, f"state.{name} is not finite: {qs}")
+        wall: FloatArray | None = None
+        for qi, vi, (lo, hi, vlo, vhi) in zip(qs, vs, self._fast_bounds, strict=True):
+            if not (lo < qi < hi and vlo < vi < vhi):
+                wall = self._joint_guard(state)
+                if wall is None:
+                    return self._trip_pending(state)
+                break
+        self._last_q, self._last_v = q, v
+        wrench = state.wrench
+        if wrench is not None and self._check_wrench:
+            w = wrench.tolist()
+            force_sq = w[0] * w[0] + w[1] * w[1] + w[2] * w[2]
+            moment_sq = w[3] * w[3] + w[4] * w[4] + w[5] * w[5]
+            if not (force_sq <= self._force_max_sq and moment_sq <= self._moment_max_sq):
+                return self._trip(
+                    state,
+                    TripSource.WRENCH_LIMIT,
+                    f"tool wrench |f| = {math.sqrt(force_sq):.4g} N, |m| = "
+                    f"{math.sqrt(moment_sq):.4g} N·m beyond the bounds "
+                    f"{self.limits.force_max:g} N, {self.limits.moment_max:g} N·m",
+                )
+        if not math.isfinite(sum(ref.q.tolist()) + sum(ref.v.tolist()) + sum(ref.a.tolist())):
+            return self._trip(
+                state, TripSource.NON_FINITE, f"reference at t={ref.t:.6f} s is not finite"
+            )
+        try:
+            if self._timed:
+                start = self._clock()
+                command = self.inner.compute(state, ref)
+                self._count_overrun(self._clock() - start)
+            else:
+                command = self.inner.compute(state, ref)
+            tau = command.tau
+        except Exception as e:  # any fault of the wrapped law is a trip
+            return self._trip(
+                state,
+                TripSource.CONTROLLER,
+                f"{type(self.inner).__name__}.compute raised {type(e).__name__}: {e}",
+            )
+        if type(tau) is not np.ndarray or tau.shape != self._shape:
+            return self._trip(
+                state,
+                TripSource.CONTROLLER,
+                f"{type(self.inner).__name__}.compute returned {type(tau).__name__} "
+                f"{getattr(tau, 'shape', '')}, expected a {self._shape} torque array",
+            )
+        if not math.isfinite(sum(tau.tolist())):
+            return self._trip(
+                state, TripSource.NON_FINITE, f"command is not finite: {tau.tolist()}"
+            )
+        if self._overrun_streak >= self.limits.overrun_ticks:
+            return self._trip(
+                state,
+                TripSource.OVERRUN,
+                f"{type(self.inner).__name__}.compute overran its "
+                f"{self.limits.compute_deadline * 1e6:.0f} µs deadline "
+                f"{self._overrun_streak} ticks in a row",
+            )
+        if wall is not None:
+            tau = tau + wall
+        return TorqueCommand(self._limit(tau))
+
+    def logged_series(self) -> dict[str, FloatArray]:
+        """The wrapped controller's logged series, if it logs any."""
+        logged = getattr(self.inner, "logged_series", None)
+        return {} if logged is None else dict(logged())
+
+    # --------------------------------------------------------------- state machine
+
+    def trip(self, source: TripSource, reason: str, t: float | None = None) -> None:
+        """Report a fault seen outside the layer (a lost robot link, an executor overrun, an
+        e-stop): record it and go to the safe hold (a layer already holding or stopped stays
+        so; the trip is still recorded).
+
+        Args:
+            source: What tripped.
+            reason: One line saying what was wrong.
+            t: Time [s] of the fault; the last reading's time when omitted.
+        """
+        when = self._last_t if t is None else float(t)
+        self._record(when, source, reason)
+        if self._mode is SafetyState.ARMED:
+            self._enter_hold()
+
+    def recover(self) -> None:
+        """Re-arm after a trip: the wrapped controller is reset at the last finite state and
+        the watchdogs restart; the rate limiter carries on from the last torque, so the
+        hand-over is smooth. Trips stay recorded. A fault still present trips again on the
+        next tick (e.g. a joint still beyond its hard limit)."""
+        if self._mode is SafetyState.ARMED:
+            return
+        self.inner.reset(RobotState(t=self._last_t, q=self._last_q, v=self._last_v))
+        self._mode = SafetyState.ARMED
+        self._stale = 0
+        self._overrun_streak = 0
+        self._hold_count = 0
+        logger.info("safety layer re-armed after %d trip(s)", len(self._trips))
+
+    # ----------------------------------------------------------------------- internals
+
+    def _limit(self, tau: FloatArray) -> FloatArray:
+        """Saturate and rate-limit ``tau``; the result is exactly ``tau`` when no bound binds."""
+        if self._rate_limited:
+            last, delta = self._last_tau, self._delta_max
+            lower = last - delta
+            np.maximum(lower, self._neg_tau_max, out=lower)
+            upper = last + delta
+            np.minimum(upper, self._tau_max, out=upper)
+        else:
+            lower, upper = self._neg_tau_max, self._tau_max
+        out = np.maximum(tau, lower)
+        np.minimum(out, upper, out=out)
+        self._last_tau = out
+        return out
+
+    def _count_overrun(self, elapsed: float) -> None:
+        if elapsed > self.limits.compute_deadline:
+            self.overruns += 1
+            self._overrun_streak += 1
+        else:
+            self._overrun_streak = 0
+
+    def _joint_guard(self, state: RobotState) -> FloatArray | None:
+        """The wall torque for joints in the margin band, or None after queueing a trip."""
+        q, v = state.q, state.v
+        if not np.isfinite(v).all():
+            self._pending = (TripSource.NON_FINITE, f"state.v is not finite: {v.tolist()}")
+            return None
+        speeding = np.abs(v) >= self.limits.velocity_max
+        if speeding.any():
+            j = int(np.flatnonzero(speeding)[0])
+            self._pending = (
+                TripSource.VELOCITY_LIMIT,
+                f"joint index {j} velocity {v[j]:.4g} rad/s beyond its limit "
+                f"±{self.limits.velocity_max[j]:.4g} rad/s",
+            )
+            return None
+        outside = (q <= self._hard_lo) | (q >= self._hard_hi)
+        if outside.any():
+            j = int(np.flatnonzero(outside)[0])
+            self._pending = (
+                TripSource.JOINT_LIMIT,
+                f"joint index {j} at {q[j]:.4g} rad reached its limit "
+                f"[{self._hard_lo[j]:.4g}, {self._hard_hi[j]:.4g}] rad",
+            )
+            return None
+        # Penetration into the band: positive below the lower soft limit, negative above the
+        # upper one, so k·penetration pushes back inside; damping acts on outward motion only.
+        below = np.maximum(self._soft_lo_array - q, 0.0)
+        above = np.minimum(self._soft_hi_array - q, 0.0)
+        penetration = below + above
+        outward = np.where(penetration * v < 0.0, v, 0.0)
+        wall: FloatArray = (
+            self.limits.position_stiffness * penetration - self.limits.hold_damping * outward
+        )
+        return wall
+
+    def _trip_pending(self, state: RobotState) -> TorqueCommand:
+        source, reason = self._pending
+        return self._trip(state, source, reason)
+
+    def _trip(self, state: RobotState, source: TripSource, reason: str) -> TorqueCommand:
+        self._record(state.t, source, reason)
+        self._enter_hold()
+        return self._fallback(state)
+
+    def _record(self, t: float, source: TripSource, reason: str) -> None:
+        trip = SafetyTrip(t=float(t), source=source, reason=reason, tick=max(self._tick - 1, 0))
+        self._trips.append(trip)
+        logger.warning("safety trip at t=%.6f s [%s]: %s", trip.t, source.value, reason)
+
+    def _enter_hold(self) -> None:
+        self._mode = SafetyState.HOLDING
+        self._hold_count = 0
+
+    def _fallback(self, state: RobotState) -> TorqueCommand:
+        """The safe hold's torque while HOLDING, zero while STOPPED (both limited)."""
+        if self._mode is SafetyState.HOLDING:
+            self._hold_count += 1
+            if self._hold_count > self.limits.hold_ticks:
+                self._mode = SafetyState.STOPPED
+                logger.warning(
+                    "safety layer stopped after %d ticks of safe hold", self.limits.hold_ticks
+                )
+        if self._mode is SafetyState.STOPPED:
+            return TorqueCommand(self._limit(self._zero))
+        q, v = state.q, state.v
+        if q.shape == self._shape and np.isfinite(q).all():
+            self._last_q = q
+        if v.shape == self._shape and np.isfinite(v).all():
+            damping = self.limits.hold_damping * v
+        else:
+            damping = self._zero
+        hold = self.model.gravity(self._last_q) - damping
+        return TorqueCommand(self._limit(hold))

@@ -1,0 +1,411 @@
+"""SafetyController: fault injection ends in the documented safe state, trips are recorded."""
+
+from __future__ import annotations
+
+import dataclasses
+import logging
+import math
+from typing import ClassVar
+
+import numpy as np
+import pytest
+
+from roboctl.controllers import (
+    CONTROLLERS,
+    Capability,
+    PDGains,
+    PDGravityController,
+    build_controller,
+)
+from roboctl.errors import DimensionMismatch, NonFiniteValue
+from roboctl.models import load_robot, robot_description
+from roboctl.plants import MujocoPlant
+from roboctl.runtime import simulate
+from roboctl.runtime.safety import SafetyController
+from roboctl.runtime.safety_events import SafetyState, TripSource
+from roboctl.runtime.safety_limits import SafetyLimits
+from roboctl.trajectories import QuinticTrajectory
+from roboctl.types import Reference, RobotState, TorqueCommand
+
+from ..controllers.test_conformance import check_controller
+
+
+class Scripted:
+    """An inner controller whose output each tick is set by the test (or a fault)."""
+
+    requires: ClassVar[Capability] = Capability.MODEL
+
+    def __init__(self, dof: int, tau: np.ndarray | None = None) -> None:
+        self._dof = dof
+        self.tau = np.zeros(dof) if tau is None else tau
+        self.fault: BaseException | None = None
+        self.returns_none = False
+        self.resets = 0
+
+    @property
+    def dof(self) -> int:
+        return self._dof
+
+    def reset(self, state: RobotState) -> None:
+        if state.q.shape != (self._dof,):
+            raise DimensionMismatch("q", (self._dof,), state.q.shape)
+        self.resets += 1
+
+    def compute(self, state: RobotState, ref: Reference) -> TorqueCommand:
+        if self.fault is not None:
+            raise self.fault
+        if self.returns_none:
+            return None  # type: ignore[return-value]
+        return TorqueCommand(self.tau.copy())
+
+
+class ForceScripted(Scripted):
+    """The same, declaring it needs a force/torque sensor."""
+
+    requires: ClassVar[Capability] = Capability.MODEL | Capability.FT_SENSOR
+
+
+@pytest.fixture
+def setup(panda):
+    """(model, inner, guarded, state at home, reference at home)."""
+    inner = Scripted(panda.dof)
+    limits = SafetyLimits.from_model(panda, hold_ticks=20, stale_sensor_ticks=3)
+    guarded = SafetyController(inner, panda, limits)
+    state = RobotState(t=0.0, q=panda.home.copy(), v=np.zeros(panda.dof))
+    ref = Reference(t=0.0, q=panda.home.copy(), v=np.zeros(7), a=np.zeros(7))
+    guarded.reset(state)
+    return panda, inner, guarded, state, ref
+
+
+def at(state: RobotState, k: int, **changes) -> RobotState:
+    """``state`` at tick ``k`` (1 ms apart), with fields replaced."""
+    return dataclasses.replace(state, t=k * 1e-3, **changes)
+
+
+def hold_torque(guarded: SafetyController, q: np.ndarray, v: np.ndarray) -> np.ndarray:
+    """The safe hold's target ``g(q) − D q̇`` (before the limiter)."""
+    return guarded.model.gravity(q) - guarded.limits.hold_damping * v
+
+
+def assert_single_trip(guarded, source):
+    assert guarded.mode is SafetyState.HOLDING
+    assert [trip.source for trip in guarded.trips] == [source]
+
+
+# ------------------------------------------------------------------------------- faults
+
+
+@pytest.mark.parametrize("where", ["command", "q", "v", "ref"])
+@pytest.mark.parametrize("bad", [math.nan, math.inf])
+def test_non_finite_input_or_command_trips_to_a_finite_hold(setup, where, bad):
+    _model, inner, guarded, state, ref = setup
+    guarded.compute(at(state, 1), ref)
+    poisoned = np.zeros(7)
+    poisoned[3] = bad
+    s, r = at(state, 2), ref
+    if where == "command":
+        inner.tau = poisoned
+    elif where == "q":
+        s = at(state, 2, q=state.q + poisoned)
+    elif where == "v":
+        s = at(state, 2, v=poisoned)
+    else:
+        r = dataclasses.replace(ref, a=poisoned)
+    tau = guarded.compute(s, r).tau
+    assert_single_trip(guarded, TripSource.NON_FINITE)
+    assert np.isfinite(tau).all()
+    # The hold keeps the last finite q and drops a non-finite velocity's damping term.
+    v = s.v if np.isfinite(s.v).all() else np.zeros(7)
+    target = hold_torque(guarded, state.q, v)
+    step = guarded.limits.torque_rate_max * guarded.control_period
+    assert np.all(np.abs(tau - target) <= np.maximum(step, 0.0) + 1e-9)
+
+
+def test_trip_is_logged_with_time_source_and_reason(setup, caplog):
+    _, inner, guarded, state, ref = setup
+    inner.tau = np.full(7, math.nan)
+    with caplog.at_level(logging.WARNING, logger="roboctl.runtime.safety"):
+        guarded.compute(at(state, 4), ref)
+    (trip,) = guarded.trips
+    assert trip.t == pytest.approx(4e-3)
+    assert trip.tick == 0
+    assert "command is not finite" in trip.reason
+    assert "safety trip at t=0.004000 s [non-finite]" in caplog.text
+
+
+@pytest.mark.parametrize("fault", ["raises", "none", "wrong shape"])
+def test_a_failing_controller_is_caught_and_held(setup, fault):
+    _, inner, guarded, state, ref = setup
+    if fault == "raises":
+        inner.fault = RuntimeError("solver failed")
+    elif fault == "none":
+        inner.returns_none = True
+    else:
+        inner.tau = np.zeros(6)
+    tau = guarded.compute(at(state, 1), ref).tau
+    assert_single_trip(guarded, TripSource.CONTROLLER)
+    assert np.isfinite(tau).all()
+    if fault == "raises":
+        assert "RuntimeError: solver failed" in guarded.trips[0].reason
+
+
+def test_keyboard_interrupt_is_not_swallowed(setup):
+    _, inner, guarded, state, ref = setup
+    inner.fault = KeyboardInterrupt()
+    with pytest.raises(KeyboardInterrupt):
+        guarded.compute(at(state, 1), ref)
+
+
+def test_force_torque_spike_trips_for_a_force_controller(panda):
+    inner = ForceScripted(panda.dof)
+    guarded = SafetyController(inner, panda, SafetyLimits.from_model(panda, force_max=50.0))
+    assert guarded.requires == Capability.MODEL | Capability.FT_SENSOR
+    state = RobotState(t=0.0, q=panda.home, v=np.zeros(7), wrench=np.zeros(6))
+    ref = Reference(t=0.0, q=panda.home, v=np.zeros(7), a=np.zeros(7))
+    guarded.reset(state)
+    calm = np.array([30.0, 0, 0, 0, 0, 1.0])  # 30 N: inside the 50 N bound
+    guarded.compute(dataclasses.replace(state, t=1e-3, wrench=calm), ref)
+    assert guarded.mode is SafetyState.ARMED
+    spike = np.array([0.0, 0.0, -2000.0, 0.0, 0.0, 0.0])
+    tau = guarded.compute(dataclasses.replace(state, t=2e-3, wrench=spike), ref).tau
+    assert_single_trip(guarded, TripSource.WRENCH_LIMIT)
+    assert "2000 N" in guarded.trips[0].reason
+    assert np.isfinite(tau).all()
+
+
+def test_sensor_dropout_holds_then_stops_at_zero_torque(setup):
+    model, inner, guarded, state, ref = setup
+    inner.tau = model.gravity(state.q)
+    frozen = at(state, 1)
+    guarded.compute(frozen, ref)
+    # stale_sensor_ticks = 3: the third repeat of the same timestamp trips.
+    for _ in range(2):
+        guarded.compute(frozen, ref)
+        assert guarded.mode is SafetyState.ARMED
+    guarded.compute(frozen, ref)
+    assert_single_trip(guarded, TripSource.SENSOR_WATCHDOG)
+    # At rest the hold is pure gravity compensation, the torque the arm was getting.
+    np.testing.assert_allclose(guarded.compute(frozen, ref).tau, model.gravity(state.q))
+    # hold_ticks = 20: the 21st tick of hold stops; zero torque is reached at the rate limit.
+    taus = [guarded.compute(frozen, ref).tau for _ in range(200)]
+    assert guarded.mode is SafetyState.STOPPED
+    np.testing.assert_array_equal(taus[-1], np.zeros(7))
+    step = guarded.limits.torque_rate_max * guarded.control_period
+    assert np.all(np.abs(np.diff(taus, axis=0)) <= step + 1e-9)
+
+
+def test_no_automatic_rearming_only_recover(setup):
+    model, inner, guarded, state, ref = setup
+    inner.fault = RuntimeError("once")
+    guarded.compute(at(state, 1), ref)
+    inner.fault = None
+    inner.tau = model.gravity(state.q) + 1.0
+    for k in range(2, 12):  # healthy input, still holding
+        guarded.compute(at(state, k), ref)
+    assert guarded.mode is SafetyState.HOLDING
+    resets = inner.resets
+    guarded.recover()
+    assert guarded.mode is SafetyState.ARMED
+    assert inner.resets == resets + 1  # the inner law restarts from the last state
+    taus = [guarded.compute(at(state, k), ref).tau for k in range(12, 20)]
+    np.testing.assert_allclose(taus[-1], inner.tau)  # 1 N·m away: reached within 1 tick
+    assert len(guarded.trips) == 1
+
+
+def test_external_trip_from_the_loop(setup):
+    _, _, guarded, state, ref = setup
+    guarded.compute(at(state, 1), ref)
+    guarded.trip(TripSource.COMMUNICATION, "link lost")
+    assert_single_trip(guarded, TripSource.COMMUNICATION)
+    assert guarded.trips[0].t == pytest.approx(1e-3)
+
+
+def test_overrun_is_counted_and_trips_after_consecutive_overruns(panda):
+    now = [0.0]
+
+    class Slow(Scripted):
+        sleep = 0.0
+
+        def compute(self, state, ref):
+            now[0] += self.sleep  # an injected clock: the tick "takes" this long
+            return super().compute(state, ref)
+
+    inner = Slow(7, panda.gravity(panda.home))
+    limits = SafetyLimits.from_model(panda, compute_deadline=1e-3, overrun_ticks=3)
+    guarded = SafetyController(inner, panda, limits, clock=lambda: now[0])
+    state = RobotState(t=0.0, q=panda.home, v=np.zeros(7))
+    ref = Reference(t=0.0, q=panda.home, v=np.zeros(7), a=np.zeros(7))
+    guarded.reset(state)
+    schedule = [0.0, 5e-3, 0.0, 5e-3, 5e-3, 0.0]  # single overruns: counted, no trip
+    for k, sleep in enumerate(schedule, start=1):
+        inner.sleep = sleep
+        guarded.compute(at(state, k), ref)
+    assert guarded.overruns == 3
+    assert guarded.mode is SafetyState.ARMED
+    inner.sleep = 5e-3
+    for k in range(10, 13):
+        guarded.compute(at(state, k), ref)
+    assert guarded.overruns == 6
+    assert_single_trip(guarded, TripSource.OVERRUN)
+
+
+def test_velocity_beyond_its_limit_trips(setup):
+    model, _, guarded, state, ref = setup
+    v = np.zeros(7)
+    v[4] = 1.01 * model.limits.velocity_max[4]
+    guarded.compute(at(state, 1, v=v), ref)
+    assert_single_trip(guarded, TripSource.VELOCITY_LIMIT)
+    assert "joint index 4" in guarded.trips[0].reason
+
+
+def test_hard_position_limit_trips(setup):
+    model, _, guarded, state, ref = setup
+    q = state.q.copy()
+    q[1] = model.limits.position_max[1] + 1e-3
+    guarded.compute(at(state, 1, q=q), ref)
+    assert_single_trip(guarded, TripSource.JOINT_LIMIT)
+
+
+@pytest.mark.parametrize("side", [-1, 1])
+def test_inside_the_margin_a_wall_pushes_back_without_tripping(panda, side):
+    inner = Scripted(7, panda.gravity(panda.home))
+    limits = dataclasses.replace(
+        SafetyLimits.from_model(panda, position_margin=0.1), torque_rate_max=np.inf
+    )
+    guarded = SafetyController(inner, panda, limits)
+    q = panda.home.copy()
+    bound = limits.position_max[0] if side > 0 else limits.position_min[0]
+    q[0] = bound - side * 0.05  # halfway into the 0.1 rad band of joint 0
+    state = RobotState(t=0.0, q=q, v=np.zeros(7))
+    guarded.reset(state)
+    inner.tau = np.zeros(7)
+    tau = guarded.compute(at(state, 1), Reference(t=0, q=q, v=np.zeros(7), a=np.zeros(7))).tau
+    assert guarded.mode is SafetyState.ARMED
+    # k = torque_max / margin: half-way in, the wall asks for half the joint's torque.
+    assert tau[0] == pytest.approx(-side * 0.5 * limits.torque_max[0])
+    np.testing.assert_array_equal(tau[1:], 0.0)
+
+
+def test_reset_rearms_and_forgets(setup):
+    _, inner, guarded, state, ref = setup
+    inner.fault = RuntimeError("x")
+    guarded.compute(at(state, 1), ref)
+    guarded.reset(state)
+    assert guarded.mode is SafetyState.ARMED
+    assert guarded.trips == ()
+
+
+def test_reset_rejects_bad_states(setup):
+    _, _, guarded, state, _ = setup
+    with pytest.raises(DimensionMismatch):
+        guarded.reset(RobotState(t=0.0, q=np.zeros(6), v=np.zeros(6)))
+    with pytest.raises(NonFiniteValue):
+        guarded.reset(dataclasses.replace(state, v=np.full(7, np.nan)))
+
+
+def test_mismatched_parts_are_rejected(panda):
+    with pytest.raises(DimensionMismatch):
+        SafetyController(Scripted(6), panda)
+    with pytest.raises(DimensionMismatch):
+        SafetyController(Scripted(2), load_robot("planar2"), SafetyLimits.from_model(panda))
+    with pytest.raises(ValueError, match="control_period"):
+        SafetyController(Scripted(7), panda, control_period=0.0)
+
+
+@pytest.mark.parametrize(
+    ("change", "message"),
+    [
+        ({"torque_max": np.zeros(7)}, "torque_max must be positive"),
+        ({"hold_ticks": 0}, "hold_ticks must be a positive integer"),
+        ({"position_margin": np.full(7, 5.0)}, "position_margin must leave room"),
+        ({"hold_damping": np.ones(6)}, r"shape \(6,\), expected \(7,\)"),
+        ({"force_max": -1.0}, "force_max must be positive"),
+    ],
+)
+def test_bad_limits_get_one_line_errors(panda, change, message):
+    with pytest.raises(ValueError, match=message) as info:
+        dataclasses.replace(SafetyLimits.from_model(panda), **change)
+    assert "\n" not in str(info.value)
+
+
+# --------------------------------------------------------------------------- closed loop
+
+
+class NaNReadingPlant:
+    """A MujocoPlant whose reading at one tick has NaN joint positions (a sensor fault);
+    it records every torque it is asked to apply."""
+
+    def __init__(self, plant: MujocoPlant, bad_tick: int) -> None:
+        self.plant, self.bad_tick, self.ticks, self.taus = plant, bad_tick, 0, []
+
+    def __getattr__(self, name):
+        return getattr(self.plant, name)
+
+    @property
+    def dof(self):
+        return self.plant.dof
+
+    @property
+    def timestep(self):
+        return self.plant.timestep
+
+    @property
+    def time(self):
+        return self.plant.time
+
+    @property
+    def measures_wrench(self):
+        return self.plant.measures_wrench
+
+    def step(self, tau, substeps=1):
+        self.taus.append(np.array(tau))
+        reading = self.plant.step(tau, substeps)  # raises NonFiniteValue on a NaN torque
+        self.ticks += 1
+        if self.ticks == self.bad_tick:
+            return dataclasses.replace(reading, q=np.full(self.dof, np.nan))
+        return reading
+
+
+def test_nan_sensor_reading_in_the_closed_loop_ends_in_a_finite_hold():
+    description = robot_description("panda")
+    model = description.build_model()
+    plant = NaNReadingPlant(MujocoPlant(description), bad_tick=100)
+    inner = PDGravityController(model, PDGains.critically_damped(model))
+    guarded = SafetyController(inner, model, SafetyLimits.from_model(model, hold_ticks=50))
+    trajectory = QuinticTrajectory(model.home, model.home + 0.1, 0.3)
+    log = simulate(plant, guarded, trajectory, duration=0.3)
+    assert np.isfinite(np.array(plant.taus)).all()  # nothing non-finite reached the plant
+    assert [trip.source for trip in guarded.trips] == [TripSource.NON_FINITE]
+    assert guarded.trips[0].tick == 100
+    # 50 ticks of hold, then stopped: zero torque, ramped at 1 N·m per tick.
+    assert guarded.mode is SafetyState.STOPPED
+    assert np.isfinite(log.tau).all()
+
+
+def test_unguarded_run_is_unchanged_when_nothing_binds(panda):
+    """Wrapped and bare PD+gravity give the same run when no limit binds (the rate limit
+    is off here: the start from g(q) and slow motion keep the torques far inside)."""
+    description = robot_description("panda")
+    trajectory = QuinticTrajectory(panda.home, panda.home + 0.05, 0.2)
+    inner = PDGravityController(panda, PDGains.critically_damped(panda))
+    bare = simulate(MujocoPlant(description), inner, trajectory, duration=0.2)
+    limits = dataclasses.replace(SafetyLimits.from_model(panda), torque_rate_max=np.inf)
+    guarded = SafetyController(inner, panda, limits)
+    wrapped = simulate(MujocoPlant(description), guarded, trajectory, duration=0.2)
+    np.testing.assert_array_equal(wrapped.tau, bare.tau)
+    assert guarded.trips == ()
+
+
+# --------------------------------------------------------------------------- conformance
+
+
+# `policy` needs a trained policy file (checked in tests/learning/test_policy_controller.py).
+@pytest.mark.parametrize("name", sorted(set(CONTROLLERS) - {"policy"}))
+def test_wrapped_registered_controller_conforms(name, rng):
+    model = load_robot("panda")
+    check_controller(SafetyController(build_controller(name, model), model), model, rng)
+
+
+def test_wrapped_controller_conforms_on_an_unlimited_robot(rng):
+    model = load_robot("planar2")
+    check_controller(SafetyController(build_controller("pd_gravity", model), model), model, rng)
