@@ -33,6 +33,8 @@ from roboctl.experiments.scenario import (
 )
 from roboctl.experiments.task_motion import TaskKind
 from roboctl.models.builtin import BUILTIN_ROBOTS, load_robot
+from roboctl.runtime.executor import real_time_run
+from roboctl.runtime.pacing import PacingStrategy
 from roboctl.runtime.run_log import RunLog
 
 #: Labels of the metrics the terminal table shows, in order (JSON shows every key).
@@ -94,6 +96,37 @@ def _parser() -> argparse.ArgumentParser:
     advice.add_argument("scenario", nargs="?", help="scenario TOML file (default: built in)")
     _add_scenario_flags(advice)
     _add_common(advice)
+
+    sweeping = commands.add_parser(
+        "sweep", help="run a parameter sweep (grid, Monte-Carlo draws, seeds), resumable"
+    )
+    sweeping.add_argument("sweep_file", metavar="SWEEP.toml")
+    sweeping.add_argument("--backend", choices=["local", "ray"], default="local")
+    sweeping.add_argument("--workers", type=int, help="parallel runs (default: all CPUs)")
+    sweeping.add_argument("--address", help="address of a running Ray cluster (ray backend)")
+    sweeping.add_argument("--out", required=True, metavar="DIR", help="results folder")
+    sweeping.add_argument(
+        "--resume", action="store_true", help="continue an interrupted sweep in --out"
+    )
+
+    realtime = commands.add_parser(
+        "rt", help="run a controller in wall-clock real time and report its timing"
+    )
+    realtime.add_argument("--robot", default="panda", help="built-in robot name")
+    realtime.add_argument("--controller", default="computed_torque", help="joint-space law")
+    realtime.add_argument("--rate", type=float, default=1000.0, metavar="HZ", help="servo rate")
+    realtime.add_argument("--duration", type=float, default=5.0, metavar="S", help="seconds")
+    realtime.add_argument(
+        "--pacing", choices=[p.name.lower() for p in PacingStrategy], default="busy_wait",
+        help="how to wait for each deadline (busy_wait: best on an idle core)",
+    )  # fmt: skip
+    realtime.add_argument("--fifo-priority", type=int, metavar="P", help="SCHED_FIFO priority")
+    realtime.add_argument(
+        "--remote", action="store_true",
+        help="run against a robot server process over a UDP link on loopback (1 kHz)",
+    )  # fmt: skip
+    realtime.add_argument("--loss", type=float, default=0.0, help="injected packet loss [0-1]")
+    realtime.add_argument("--json", action="store_true", help="print one JSON object")
 
     training = commands.add_parser(
         "train", help="train a PPO or SAC policy on a roboctl environment (needs the rl extra)"
@@ -332,6 +365,63 @@ def _advise(args: argparse.Namespace, console: Console) -> None:
     console.print(f"recommendation: [bold]{best.controller}[/bold]{escape(evidence)}")
 
 
+def _realtime(args: argparse.Namespace, console: Console) -> None:
+    if args.remote:
+        stats = _remote_run(args)
+    else:
+        stats = real_time_run(
+            args.robot,
+            args.controller,
+            rate_hz=args.rate,
+            duration_s=args.duration,
+            pacing=PacingStrategy[args.pacing.upper()],
+            fifo_priority=args.fifo_priority,
+        )
+    if args.json:
+        print(json.dumps(stats))
+        return
+    table = Table(title=f"{args.controller} on {args.robot}, {args.rate:g} Hz real time")
+    table.add_column("statistic")
+    table.add_column("value", justify="right")
+    for key, value in stats.items():
+        if isinstance(value, int | float) and not isinstance(value, bool):
+            table.add_row(escape(key), f"{value:.4g}")
+    console.print(table)
+
+
+def _remote_run(args: argparse.Namespace) -> dict[str, object]:
+    """``rt --remote``: the controller here, the robot in a server process over UDP."""
+    from roboctl.controllers.registry import build_controller
+    from roboctl.runtime.remote_run import run_remote
+    from roboctl.trajectories.quintic import QuinticTrajectory
+
+    if args.rate != 1000.0:
+        raise ValueError("the UDP robot server runs at 1 kHz; drop --rate or pass --rate 1000")
+    model = load_robot(args.robot)
+    controller = build_controller(args.controller, model, control_period=1e-3)
+    signs = np.where(np.arange(model.dof) % 2 == 0, 1.0, -1.0)
+    target = np.clip(model.home + 0.25 * signs, model.limits.position_min + 0.1,
+                     model.limits.position_max - 0.1)  # fmt: skip
+    reference = QuinticTrajectory(model.home, target, args.duration / 2)
+    result = run_remote(
+        args.robot, controller, reference, duration=args.duration, loss_probability=args.loss
+    )
+    p50, p99, worst = result.period_error_percentiles_us()
+    link = result.link
+    return {
+        "robot": args.robot,
+        "controller": args.controller,
+        "ticks": result.ticks,
+        "deadline_misses": link.deadline_misses,
+        "period_error_us_p50": p50,
+        "period_error_us_p99": p99,
+        "period_error_us_max": worst,
+        "states_lost": link.states_lost,
+        "safety_trips": len(result.trips),
+        "fault": result.fault,
+    }
+
+
 def _train(args: argparse.Namespace, console: Console) -> None:
     from roboctl import learning  # needs the rl extra; says so when it is missing
 
@@ -392,6 +482,15 @@ def main(argv: Sequence[str] | None = None) -> int:
             _advise(args, console)
         elif args.command == "train":
             _train(args, console)
+        elif args.command == "rt":
+            _realtime(args, console)
+        elif args.command == "sweep":
+            from roboctl.experiments.sweep_runner import sweep_command
+
+            sweep_command(
+                args.sweep_file, backend=args.backend, workers=args.workers,
+                address=args.address, out_dir=args.out, resume=args.resume, console=console,
+            )  # fmt: skip
         else:
             _demo(args, console)
     except (RoboctlError, ValueError, ImportError, FileNotFoundError) as e:

@@ -118,3 +118,15 @@ def test_overrides_by_dotted_path():
     assert scenario.controller.gains == {"kp": 300.0}
     with pytest.raises(ScenarioError, match="plnt: unknown key 'plnt'; did you mean 'plant'"):
         Scenario().with_overrides({"plnt.mass_scale": 1.0})
+
+
+@pytest.mark.parametrize(
+    "path",
+    sorted((Path(__file__).resolve().parents[2] / "examples" / "sweeps").glob("*.toml")),
+    ids=lambda p: p.stem,
+)
+def test_example_sweeps_are_valid(path):
+    from roboctl.experiments import load_sweep
+
+    sweep = load_sweep(path)
+    assert len(sweep.points) >= 2  # every point already validated as a scenario

@@ -28,6 +28,11 @@ PANDA = load_robot("panda")
 
 
 def guarded_computed_torque(limits: SafetyLimits | None = None) -> SafetyController:
+    # Over the link its own miss detection is the dropout watchdog (as in run_remote); the
+    # sensor watchdog waits as long, so a loaded 2-core machine stalling the server process
+    # for a few ticks does not trip it.
+    if limits is None:
+        limits = SafetyLimits.from_model(PANDA, stale_sensor_ticks=20)
     inner = ComputedTorqueController(PANDA, ComputedTorqueGains.defaults(PANDA))
     return SafetyController(inner, PANDA, limits)
 
@@ -167,7 +172,9 @@ def test_a_new_session_after_a_fault_starts_clean(robot_server):
             link.step(PANDA.gravity(PANDA.home))
         reading = link.reset(PANDA.home)
         assert link.faulted is None
-        np.testing.assert_array_equal(reading.q, PANDA.home)
+        # The server may already have stepped under the held (gravity) command: at rest to
+        # round-off, ~1e-20 rad.
+        np.testing.assert_allclose(reading.q, PANDA.home, atol=1e-12)
         assert reading.t == 0.0
         reading = link.step(PANDA.gravity(PANDA.home))
         assert reading.t == pytest.approx(1e-3)

@@ -24,22 +24,34 @@ from roboctl.experiments.scenario import (
     load_scenario,
     run_scenario,
 )
+from roboctl.experiments.sweep import Sweep, load_sweep
+from roboctl.experiments.sweep_backends import SweepBackend
+from roboctl.experiments.sweep_record import RunRecord
+from roboctl.experiments.sweep_runner import SweepResult, run_sweep
+from roboctl.experiments.sweep_summary import SweepSummary
 
 __all__ = [
     "Advice",
     "Comparison",
     "Metrics",
+    "RunRecord",
     "RunSummary",
     "Scenario",
     "ScenarioError",
     "ScenarioResult",
+    "Sweep",
+    "SweepBackend",
+    "SweepResult",
+    "SweepSummary",
     "TaskSummary",
     "ToolTracking",
     "advise",
     "compare",
     "compute_metrics",
     "load_scenario",
+    "load_sweep",
     "run_scenario",
+    "run_sweep",
     "summarize",
     "task_summary",
     "tool_tracking",

@@ -30,6 +30,10 @@ from roboctl.types import FloatArray, RobotState
 logger = logging.getLogger(__name__)
 
 
+#: Consecutive missed states that end a remote run with a communication fault.
+UDP_MAX_MISSED_STATES = 20
+
+
 class RemoteRunResult(NamedTuple):
     """What one run over a robot link produced.
 
@@ -172,12 +176,17 @@ def run_remote(
         friction: Simulate the robot's joint friction.
     """
     model = robot_description(robot).build_model()
+    if limits is None:
+        # Over the link, its own fault detection (max_missed_states) watches for dropouts; the
+        # sensor watchdog waits as long, so scheduler stalls of the server are not trips.
+        limits = SafetyLimits.from_model(model, stale_sensor_ticks=UDP_MAX_MISSED_STATES)
     if not isinstance(controller, SafetyController):
         controller = SafetyController(controller, model, limits)
     with RobotServerProcess(robot, friction=friction) as server:
         link = UdpRobotLink(
             server.address,
             timeout,
+            max_missed_states=UDP_MAX_MISSED_STATES,
             loss_probability=loss_probability,
             server_loss_probability=server_loss_probability,
             seed=seed,
