@@ -214,3 +214,47 @@ def test_press_task_reports_force_and_cartesian_metrics(capsys):
 def test_controller_and_task_must_match(capsys, args, message):
     assert main(args) == 2
     assert message in capsys.readouterr().err
+
+
+def test_rt_reports_timing_and_safety_keys(capsys):
+    # Real time on a shared machine: assert the report, not the timing.
+    assert main(["rt", "--controller", "pd_gravity", "--duration", "1", "--json"]) == 0
+    stats = json.loads(capsys.readouterr().out)
+    for key in ("deadline_misses", "period_error_us_p50", "period_error_us_p99",
+                "period_error_us_max", "compute_us_p99", "safety_trips"):  # fmt: skip
+        assert key in stats
+    assert stats["ticks"] + stats["deadline_misses"] == 1000
+    assert stats["safety_trips"] == 0
+
+
+def test_rt_remote_runs_over_the_udp_link(capsys):
+    assert main(["rt", "--remote", "--duration", "1", "--json"]) == 0
+    stats = json.loads(capsys.readouterr().out)
+    assert stats["fault"] is None
+    assert stats["ticks"] == 1000
+    assert "period_error_us_p99" in stats
+
+
+def test_sweep_command_writes_results(tmp_path, capsys):
+    sweep = tmp_path / "sweep.toml"
+    sweep.write_text(
+        '[scenario]\nrobot = "planar2"\nduration = 0.2\n[scenario.plant]\nkind = "rigid"\n'
+        '[grid]\n"controller.name" = ["pd_gravity", "computed_torque"]\n'
+    )
+    out = tmp_path / "out"
+    assert main(["sweep", str(sweep), "--workers", "1", "--out", str(out)]) == 0
+    lines = (out / "results.jsonl").read_text().splitlines()
+    assert len(lines) == 2
+    assert main(["sweep", str(sweep), "--out", str(out)]) == 2  # refuses to overwrite
+    assert "resume" in capsys.readouterr().err
+
+
+def test_train_then_run_the_policy(tmp_path, capsys):
+    out = tmp_path / "policy"
+    assert main(["train", "--algo", "ppo", "--env", "roboctl/Track-v1", "--steps", "256",
+                 "--out", str(out)]) == 0  # fmt: skip
+    assert (out / "policy.zip").is_file()
+    capsys.readouterr()
+    assert main(["run", "--controller", "policy", "--policy", str(out), "--robot", "planar2",
+                 "--plant", "rigid", "--duration", "0.5", "--json"]) == 0  # fmt: skip
+    assert json.loads(capsys.readouterr().out)["steps"] == 50  # the policy's 100 Hz
