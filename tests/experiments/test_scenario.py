@@ -64,19 +64,28 @@ def test_every_example_scenario_runs(path, request):
     assert result.log.metadata["controller_name"] == scenario.controller.name
 
 
-@pytest.mark.parametrize(
-    ("text", "message"),
-    [
-        ("robot = \n", "not valid TOML"),
-        ("[plant]\nmas_scale = 1.2\n", "plant.mas_scale: unknown key 'mas_scale'; did you mean 'mass_scale'?"),
-        ("duration = 'long'\n", "duration: expected a finite number, got 'long'"),
-        ("[plant]\nfriction = 1\n", "plant.friction: expected true or false, got 1"),
-        ("[controller]\nname = 'pid'\n[controller.gains]\nkp = -400\n", "controller.gains.kp: invalid gain 'kp': must be positive"),
-        ("[controller]\nname = 'computed_tork'\n", "controller.name: unknown controller 'computed_tork'; did you mean 'computed_torque'?"),
-        ("[reference]\ntask = 'pres'\n", "reference.task: expected one of"),
-        ("[plant]\ntimestep = 0\n", "plant.timestep: must be positive, got 0.0"),
-    ],
-)  # fmt: skip
+MALFORMED = [
+    ("robot = \n", "not valid TOML"),
+    (
+        "[plant]\nmas_scale = 1.2\n",
+        "plant.mas_scale: unknown key 'mas_scale'; did you mean 'mass_scale'?",
+    ),
+    ("duration = 'long'\n", "duration: expected a finite number, got 'long'"),
+    ("[plant]\nfriction = 1\n", "plant.friction: expected true or false, got 1"),
+    (
+        "[controller]\nname = 'pid'\n[controller.gains]\nkp = -400\n",
+        "controller.gains.kp: invalid gain 'kp': must be positive",
+    ),
+    (
+        "[controller]\nname = 'computed_tork'\n",
+        "controller.name: unknown controller 'computed_tork'; did you mean 'computed_torque'?",
+    ),
+    ("[reference]\ntask = 'pres'\n", "reference.task: expected one of"),
+    ("[plant]\ntimestep = 0\n", "plant.timestep: must be positive, got 0.0"),
+]
+
+
+@pytest.mark.parametrize(("text", "message"), MALFORMED)
 def test_malformed_scenarios_name_the_field(tmp_path, text, message):
     path = tmp_path / "bad.toml"
     path.write_text(text)

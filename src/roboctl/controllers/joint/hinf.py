@@ -159,6 +159,7 @@ class HInfinitySynthesis(NamedTuple):
 
 def _weights(design: HInfinityDesign) -> tuple[Any, Any, Any]:
     import control  # deferred: python-control takes ~1.5 s to import
+
     wb, wt = design.bandwidth, design.rolloff_frequency
     w1 = control.ss(
         control.tf(
@@ -188,6 +189,7 @@ def _crossover(kp: float, kd: float, controller: Any, bandwidth: float) -> float
 @functools.lru_cache(maxsize=32)
 def _synthesize(design: HInfinityDesign) -> HInfinitySynthesis:
     import control  # deferred: python-control takes ~1.5 s to import
+
     start = time.perf_counter()
     wb = design.bandwidth
     kp, kd = wb * wb, 2.0 * wb
@@ -228,6 +230,7 @@ def _central_controller(plant: Any, gamma_optimal: float) -> tuple[Any, float]:
     python-control's ``hinfsyn`` always returns the ill-conditioned γ_opt controller)."""
     import control  # deferred: python-control takes ~1.5 s to import
     import slycot
+
     n, m, p = plant.nstates, plant.ninputs, plant.noutputs
     failure: Exception | None = None
     for backoff in _GAMMA_BACKOFFS:

@@ -61,8 +61,10 @@ def segment_closest_points(
     (point) segments.
 
     Args:
-        a0, a1: End points of the first segments [m], shape (k, 3).
-        b0, b1: End points of the second segments [m], shape (k, 3).
+        a0: First end points of the first segments [m], shape (k, 3).
+        a1: Second end points of the first segments [m], shape (k, 3).
+        b0: First end points of the second segments [m], shape (k, 3).
+        b1: Second end points of the second segments [m], shape (k, 3).
 
     Returns:
         The closest points on the first and on the second segments [m], each (k, 3).
