@@ -33,6 +33,10 @@ from roboctl.controllers.task_space import (
     ImpedanceController,
     ImpedanceGains,
 )
+from roboctl.controllers.task_space.hybrid_force_position import (
+    HybridForcePositionController,
+    HybridGains,
+)
 from roboctl.models import load_robot
 from roboctl.types import CartesianReference, Reference, RobotState
 
@@ -91,6 +95,9 @@ def main() -> None:
         "joint impedance, gravity only": (JointImpedanceController(
             model, JointImpedanceGains.defaults(model),
             feedforward=JointImpedanceFeedforward.GRAVITY), joint_ref),
+        "hybrid force/position (default, null-space posture)": (
+            HybridForcePositionController(model, HybridGains.defaults(model),
+                                          control_period=1e-3), ref),
     }  # fmt: skip
     rows: dict[str, tuple[float, float]] = {}
     for name, (controller, reference) in laws.items():
