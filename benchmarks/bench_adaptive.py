@@ -13,13 +13,13 @@ from __future__ import annotations
 import argparse
 import json
 import platform
-import time
 from collections.abc import Callable
 
 import numpy as np
 from rich.console import Console
 from rich.table import Table
 
+from _timing import per_call_us
 from roboctl.controllers.joint.adaptive import (
     AdaptedParameters,
     AdaptiveController,
@@ -28,21 +28,6 @@ from roboctl.controllers.joint.adaptive import (
 )
 from roboctl.models import load_robot
 from roboctl.types import Reference, RobotState
-
-CALLS = 20_000
-
-
-def per_call_us(function: Callable[[], object], calls: int = CALLS) -> tuple[float, float]:
-    """Median and p99 [µs] of ``calls`` individually timed calls (after a warm-up)."""
-    for _ in range(1000):
-        function()
-    clock = time.perf_counter_ns
-    samples = np.empty(calls)
-    for i in range(calls):
-        start = clock()
-        function()
-        samples[i] = clock() - start
-    return float(np.median(samples) / 1e3), float(np.percentile(samples, 99) / 1e3)
 
 
 def main() -> None:

@@ -14,7 +14,6 @@ import argparse
 import itertools
 import json
 import platform
-import time
 from collections.abc import Callable
 
 import numpy as np
@@ -22,6 +21,7 @@ import pinocchio as pin
 from rich.console import Console
 from rich.table import Table
 
+from _timing import per_call_us
 from roboctl.models import load_robot
 from roboctl.trajectories.cartesian import (
     CircleOrientation,
@@ -33,21 +33,7 @@ from roboctl.trajectories.cartesian import (
 )
 from roboctl.trajectories.online import OnlineTrajectory
 
-CALLS = 20_000
 DT = 1e-3  # [s] control period of the online generator
-
-
-def per_call_us(function: Callable[[], object], calls: int = CALLS) -> tuple[float, float]:
-    """Median and p99 [µs] of ``calls`` individually timed calls (after a warm-up)."""
-    for _ in range(1000):
-        function()
-    clock = time.perf_counter_ns
-    samples = np.empty(calls)
-    for i in range(calls):
-        start = clock()
-        function()
-        samples[i] = clock() - start
-    return float(np.median(samples) / 1e3), float(np.percentile(samples, 99) / 1e3)
 
 
 def sampler(

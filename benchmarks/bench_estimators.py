@@ -7,13 +7,11 @@ Medians and p99 of individually timed updates; the machine is shared, so quote m
 
 from __future__ import annotations
 
-import time
-from collections.abc import Callable
-
 import numpy as np
 from rich.console import Console
 from rich.table import Table
 
+from _timing import per_call_us
 from roboctl.estimators import (
     FilteredDifferenceEstimator,
     FiniteDifferenceEstimator,
@@ -24,21 +22,6 @@ from roboctl.estimators import (
 )
 from roboctl.models import load_robot
 from roboctl.types import RobotState, SensorReading
-
-CALLS = 20_000
-
-
-def per_call_us(function: Callable[[], object], calls: int = CALLS) -> tuple[float, float]:
-    """Median and p99 [µs] of ``calls`` individually timed calls (after a warm-up)."""
-    for _ in range(1000):
-        function()
-    clock = time.perf_counter_ns
-    samples = np.empty(calls)
-    for i in range(calls):
-        start = clock()
-        function()
-        samples[i] = clock() - start
-    return float(np.median(samples) / 1e3), float(np.percentile(samples, 99) / 1e3)
 
 
 def main() -> None:

@@ -12,13 +12,12 @@ from __future__ import annotations
 import argparse
 import json
 import platform
-import time
-from collections.abc import Callable
 
 import numpy as np
 from rich.console import Console
 from rich.table import Table
 
+from _timing import per_call_us
 from roboctl import (
     MujocoPlant,
     PDGains,
@@ -29,21 +28,6 @@ from roboctl import (
     simulate,
 )
 from roboctl.types import Reference
-
-CALLS = 20_000
-
-
-def per_call_us(function: Callable[[], object], calls: int = CALLS) -> tuple[float, float]:
-    """Median and p99 [µs] of ``calls`` individually timed calls (after a warm-up)."""
-    for _ in range(1000):
-        function()
-    clock = time.perf_counter_ns
-    samples = np.empty(calls)
-    for i in range(calls):
-        start = clock()
-        function()
-        samples[i] = clock() - start
-    return float(np.median(samples) / 1e3), float(np.percentile(samples, 99) / 1e3)
 
 
 def main() -> None:

@@ -11,14 +11,13 @@ from __future__ import annotations
 import argparse
 import json
 import platform
-import time
-from collections.abc import Callable
 
 import numpy as np
 import pinocchio as pin
 from rich.console import Console
 from rich.table import Table
 
+from _timing import per_call_us
 from roboctl.controllers.joint.joint_impedance import (
     JointImpedanceController,
     JointImpedanceFeedforward,
@@ -39,21 +38,6 @@ from roboctl.controllers.task_space.hybrid_force_position import (
 )
 from roboctl.models import load_robot
 from roboctl.types import CartesianReference, Reference, RobotState
-
-CALLS = 20_000
-
-
-def per_call_us(function: Callable[[], object], calls: int = CALLS) -> tuple[float, float]:
-    """Median and p99 [µs] of ``calls`` individually timed calls (after a warm-up)."""
-    for _ in range(1000):
-        function()
-    clock = time.perf_counter_ns
-    samples = np.empty(calls)
-    for i in range(calls):
-        start = clock()
-        function()
-        samples[i] = clock() - start
-    return float(np.median(samples) / 1e3), float(np.percentile(samples, 99) / 1e3)
 
 
 def main() -> None:

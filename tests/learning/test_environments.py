@@ -19,7 +19,6 @@ from roboctl.errors import UnknownName
 from roboctl.learning import (
     ENVIRONMENTS,
     ActionMode,
-    DelayedActuationPlant,
     DomainRandomization,
     EnvConfig,
     ManipulatorEnv,
@@ -32,6 +31,7 @@ from roboctl.learning import (
 from roboctl.learning.manipulator_env import REWARD_TIME_UNIT
 from roboctl.models import load_robot
 from roboctl.plants import RigidBodyPlant
+from roboctl.plants.delayed_plant import DelayedPlant, DelayStart
 from roboctl.types import RobotState
 
 #: Every registered id, plus the panda and the computed-torque residual variants.
@@ -190,7 +190,7 @@ def test_randomized_environment_draws_a_new_plant_each_episode():
 
 @pytest.mark.parametrize("delay", [0, 1, 3])
 def test_delayed_actuation_applies_each_command_delay_ticks_later(delay):
-    plant = DelayedActuationPlant(RigidBodyPlant(load_robot("planar2")), delay)
+    plant = DelayedPlant(RigidBodyPlant(load_robot("planar2")), delay, start=DelayStart.ZERO_TORQUE)
     plant.reset(np.zeros(2))
     commands = [np.array([k + 1.0, -(k + 1.0)]) for k in range(6)]
     applied = [plant.step(tau).tau_applied for tau in commands]
@@ -221,7 +221,7 @@ def test_bad_arguments_give_one_line_errors():
         (ValueError, lambda: ManipulatorEnv(render_mode="human"), "does not render"),
         (ValueError, lambda: PlantParameters(payload_mass=-1.0), "payload_mass"),
         (ValueError, lambda: DomainRandomization(mass_scale=(1.2, 0.8)), "low <= high"),
-        (ValueError, lambda: DelayedActuationPlant(RigidBodyPlant(load_robot("planar2")), -1),
+        (ValueError, lambda: DelayedPlant(RigidBodyPlant(load_robot("planar2")), -1),
          "delay_ticks"),
         (ValueError, lambda: EnvConfig.from_json("{}"), "EnvConfig.to_json"),
     ]  # fmt: skip

@@ -172,12 +172,13 @@ def test_a_new_session_after_a_fault_starts_clean(robot_server):
             link.step(PANDA.gravity(PANDA.home))
         reading = link.reset(PANDA.home)
         assert link.faulted is None
-        # The server may already have stepped under the held (gravity) command: at rest to
-        # round-off, ~1e-20 rad.
+        # The server keeps the clock: its first state after RESET is at t = 0, or one tick
+        # later if it stepped (under the held gravity command, at rest to ~1e-20 rad) before
+        # the state went out. Either way the session restarted at home.
         np.testing.assert_allclose(reading.q, PANDA.home, atol=1e-12)
-        assert reading.t == 0.0
-        reading = link.step(PANDA.gravity(PANDA.home))
-        assert reading.t == pytest.approx(1e-3)
+        assert reading.t <= 1e-3 + 1e-12
+        later = link.step(PANDA.gravity(PANDA.home))
+        assert reading.t < later.t <= reading.t + 2e-3 + 1e-12
 
 
 def test_only_loopback_addresses():

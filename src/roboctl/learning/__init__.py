@@ -31,7 +31,6 @@ from roboctl.learning.residual_model import ResidualDynamicsModel, ResidualInput
 _RL_NAMES = {
     "ActionMode": "action_mode",
     "Algorithm": "algorithm",
-    "DelayedActuationPlant": "delayed_actuation",
     "DomainRandomization": "domain_randomization",
     "EnvConfig": "env_config",
     "Episode": "episode",
@@ -80,7 +79,6 @@ __all__ = [
     "ActionMode",
     "Algorithm",
     "BaseParameters",
-    "DelayedActuationPlant",
     "DomainRandomization",
     "EnvConfig",
     "Episode",

@@ -6,9 +6,9 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from roboctl.learning.delayed_actuation import DelayedActuationPlant
 from roboctl.models.friction import ViscousCoulombFriction
 from roboctl.models.robot_model import Payload, RobotModel
+from roboctl.plants.delayed_plant import DelayedPlant, DelayStart
 from roboctl.plants.plant import Plant
 from roboctl.plants.rigid_body_plant import RigidBodyIntegrator, RigidBodyPlant
 from roboctl.plants.sensors import JointSensors
@@ -105,5 +105,6 @@ class PlantParameters:
             sensors=sensors,
         )
         if self.delay_ticks > 0:
-            plant = DelayedActuationPlant(plant, self.delay_ticks)
+            # Drives start disabled: a policy must not learn to lean on a phantom hold.
+            plant = DelayedPlant(plant, self.delay_ticks, start=DelayStart.ZERO_TORQUE)
         return plant

@@ -1,6 +1,7 @@
 """Plants: the robot as it really is (MuJoCo) or as the exact rigid-body model says."""
 
 from roboctl.plants.contact import ContactSurface, incline, table, wall
+from roboctl.plants.delayed_plant import DelayedPlant, DelayStart
 from roboctl.plants.force_sensor import ForceTorqueSensor
 from roboctl.plants.mujoco_plant import MujocoIntegrator, MujocoPlant
 from roboctl.plants.plant import Plant
@@ -9,6 +10,8 @@ from roboctl.plants.sensors import JointSensors
 
 __all__ = [
     "ContactSurface",
+    "DelayStart",
+    "DelayedPlant",
     "ForceTorqueSensor",
     "JointSensors",
     "MujocoIntegrator",

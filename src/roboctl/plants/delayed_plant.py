@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import enum
 from collections import deque
 
 import numpy as np
@@ -11,23 +12,38 @@ from roboctl.plants.plant import Plant
 from roboctl.types import FloatArray, RobotState, SensorReading
 
 
+class DelayStart(enum.Enum):
+    """What the plant receives before the first command has travelled through the delay."""
+
+    FIRST_COMMAND = "first_command"
+    """The first command, repeated: an arm already holding itself (scenarios)."""
+    ZERO_TORQUE = "zero_torque"
+    """Nothing: the drives start disabled (learning, so a policy cannot count on the hold)."""
+
+
 class DelayedPlant:
     """Wraps a plant so that each torque command takes effect ``delay_ticks`` steps later.
 
-    Models the transport and amplifier delay between controller and motors. Until the first
-    command has travelled through, the first command is applied (rather than zero torque,
-    which would drop the arm at start-up).
+    Models the bus and amplifier latency between controller and motors: the torque commanded
+    at tick ``k`` is applied at tick ``k + d``. A policy or a gain set tuned on an ideal plant
+    can rely on zero latency and go unstable on hardware; this makes that visible.
 
     Args:
         plant: The plant to wrap.
-        delay_ticks: Delay in control ticks (calls to ``step``), ≥ 0.
+        delay_ticks: Delay ``d`` in control ticks (calls to ``step``), ≥ 0; 0 passes through.
+        start: What is applied until the first command arrives.
     """
 
-    def __init__(self, plant: Plant, delay_ticks: int) -> None:
-        if not (isinstance(delay_ticks, int) and delay_ticks >= 0):
+    def __init__(
+        self, plant: Plant, delay_ticks: int, *, start: DelayStart = DelayStart.FIRST_COMMAND
+    ) -> None:
+        if isinstance(delay_ticks, bool) or not isinstance(delay_ticks, int | np.integer):
             raise ValueError(f"delay_ticks must be a non-negative integer, got {delay_ticks!r}")
+        if delay_ticks < 0:
+            raise ValueError(f"delay_ticks must be a non-negative integer, got {delay_ticks}")
         self.plant = plant
-        self.delay_ticks = delay_ticks
+        self.delay_ticks = int(delay_ticks)
+        self.start = start
         self._queue: deque[FloatArray] = deque()
 
     @property
@@ -51,7 +67,7 @@ class DelayedPlant:
         return self.plant.measures_wrench
 
     def reset(self, q: ArrayLike, v: ArrayLike | None = None) -> SensorReading:
-        """Reset the wrapped plant and empty the delay line."""
+        """Reset the wrapped plant and drop every command in flight."""
         self._queue.clear()
         return self.plant.reset(q, v)
 
@@ -59,7 +75,8 @@ class DelayedPlant:
         """Queue ``tau`` [N·m] and apply the command from ``delay_ticks`` ticks ago."""
         tau = as_vector("tau", tau, self.plant.dof).copy()
         if not self._queue:
-            self._queue.extend(tau for _ in range(self.delay_ticks))
+            first = tau if self.start is DelayStart.FIRST_COMMAND else np.zeros_like(tau)
+            self._queue.extend(first for _ in range(self.delay_ticks))
         self._queue.append(tau)
         return self.plant.step(self._queue.popleft(), substeps)
 
@@ -68,5 +85,5 @@ class DelayedPlant:
         return np.asarray(self.plant.tool_wrench())
 
     def ground_truth(self) -> RobotState:
-        """Exact state of the wrapped plant."""
+        """Exact state of the wrapped plant (tests and metrics only)."""
         return self.plant.ground_truth()
