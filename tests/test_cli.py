@@ -258,3 +258,19 @@ def test_train_then_run_the_policy(tmp_path, capsys):
     assert main(["run", "--controller", "policy", "--policy", str(out), "--robot", "planar2",
                  "--plant", "rigid", "--duration", "0.5", "--json"]) == 0  # fmt: skip
     assert json.loads(capsys.readouterr().out)["steps"] == 50  # the policy's 100 Hz
+
+
+def test_demo_compares_every_law_and_writes_the_reports(tmp_path, capsys):
+    from roboctl.controllers import CONTROLLERS
+
+    assert main(["demo", "--out", str(tmp_path), "--json"]) == 0
+    result = json.loads(capsys.readouterr().out)
+    ranked = {e["controller"] for group in ("joint", "free space", "contact")
+              for e in result[group]["ranking"]}  # fmt: skip
+    assert ranked == set(CONTROLLERS) - {"policy"}  # policy needs a trained file
+    assert (tmp_path / "report.html").is_file()
+    for page in result["reports"].values():
+        assert page.endswith("report.html")
+        assert (tmp_path / page).is_file() or Path(page).is_file()
+    # On the contact task the force controller wins, by measurement.
+    assert result["contact"]["ranking"][0]["controller"] == "hybrid"

@@ -439,12 +439,14 @@ def _demo(args: argparse.Namespace, console: Console) -> None:
     result = run_demo(args.out)
     if args.json:
         summary = {group: c.to_dict() for group, c in result.comparisons.items()}
-        print(json.dumps({**summary, "report": str(result.report)}))
+        reports = {group: str(path) for group, path in result.group_reports.items()}
+        print(json.dumps({**summary, "report": str(result.report), "reports": reports}))
         return
     for group, comparison in result.comparisons.items():
         title = f"{group}: ranked by {comparison.metric} (lower is better)"
         console.print(_ranking_table(comparison, title))
-    console.print(f"report: {escape(str(result.report))}")
+        console.print(f"report: {escape(str(result.group_reports[group]))}")
+    console.print(f"all runs: {escape(str(result.report))}")
 
 
 def _run(args: argparse.Namespace, console: Console) -> None:

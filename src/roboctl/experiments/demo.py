@@ -34,15 +34,17 @@ NEEDS_ARTIFACTS = ("policy",)
 
 
 class DemoResult(NamedTuple):
-    """The demo's three comparisons and where the report was written.
+    """The demo's three comparisons and where the reports were written.
 
     Attributes:
         comparisons: ``joint``, ``free space`` and ``contact`` comparisons.
-        report: Path of ``report.html``.
+        report: Path of the combined ``report.html`` (every run).
+        group_reports: Per comparison, its own ``report.html``, ranked by its metric.
     """
 
     comparisons: Mapping[str, Comparison]
     report: Path
+    group_reports: Mapping[str, Path]
 
 
 def run_demo(out_dir: str | Path = "roboctl-demo") -> DemoResult:
@@ -69,21 +71,34 @@ def run_demo(out_dir: str | Path = "roboctl-demo") -> DemoResult:
     model = load_robot(base.robot)
     runs: dict[str, RunLog] = {}
     metrics = {}
+    group_reports = {}
     for group, comparison in comparisons.items():
         contact = group == "contact"
+        group_runs, group_metrics = {}, {}
         for entry in comparison.ranking:
-            name = f"{entry.controller} ({group})"
-            runs[name] = entry.log
-            metrics[name] = compute_metrics(
+            group_runs[entry.controller] = entry.log
+            group_metrics[entry.controller] = compute_metrics(
                 entry.log,
                 model,
                 target_force=press.reference.force_n if contact else None,
                 surface_normal=np.array([0.0, 0.0, 1.0]) if contact else None,
             )
+        # One report per comparison, ranked by what matters there (joint error, tool error,
+        # force error), and one combined report of every run.
+        group_reports[group] = write_report(
+            Path(out_dir) / group.replace(" ", "_"),
+            group_runs,
+            model,
+            title=f"roboctl demo, {group}: every law that fits, on the Panda",
+            metrics=group_metrics,
+        )
+        for name in group_runs:
+            runs[f"{name} ({group})"] = group_runs[name]
+            metrics[f"{name} ({group})"] = group_metrics[name]
     report = write_report(
         out_dir, runs, model, title="roboctl demo: every law on the Panda", metrics=metrics
     )
-    return DemoResult(comparisons, report)
+    return DemoResult(comparisons, report, group_reports)
 
 
 def is_contact(scenario: Scenario) -> bool:
