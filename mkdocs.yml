@@ -90,6 +90,7 @@ nav:
       - Model predictive control: laws/mpc.md
       - Learned policies: laws/learned.md
   - Concepts:
+      - Architecture: concepts/architecture.md
       - A control tick: concepts/control-tick.md
       - Models and plants: concepts/models-and-plants.md
       - Model error and sensor realism: concepts/model-error.md

@@ -27,7 +27,7 @@ from roboctl.controllers.joint.adaptive import (
     slotine_li_regressor,
 )
 from roboctl.models import load_robot
-from roboctl.types import Reference, RobotState
+from roboctl.types import JointReference, RobotState
 
 
 def main() -> None:
@@ -40,7 +40,7 @@ def main() -> None:
     q = model.home + rng.uniform(-0.2, 0.2, 7)
     v, v_r, a_r = rng.uniform(-1, 1, (3, 7))
     state = RobotState(t=0.0, q=q, v=v)
-    reference = Reference(t=0.0, q=model.home, v=v_r, a=a_r)
+    reference = JointReference(t=0.0, q=model.home, v=v_r, a=a_r)
     gains = AdaptiveGains.defaults(model)
 
     def tick(adapted: AdaptedParameters, **options: float) -> Callable[[], object]:

@@ -27,7 +27,7 @@ from roboctl import (
     robot_description,
     simulate,
 )
-from roboctl.types import Reference
+from roboctl.types import JointReference
 
 
 def main() -> None:
@@ -43,7 +43,7 @@ def main() -> None:
     a = rng.uniform(-1, 1, 7)
     controller = PDGravityController(model, PDGains.critically_damped(model))
     state = RobotState(t=0.0, q=q, v=v)
-    reference = Reference(t=0.0, q=model.home, v=np.zeros(7), a=np.zeros(7))
+    reference = JointReference(t=0.0, q=model.home, v=np.zeros(7), a=np.zeros(7))
 
     rows: dict[str, tuple[float, float]] = {
         "M (CRBA)": per_call_us(lambda: model.mass_matrix(q)),

@@ -23,7 +23,7 @@ from rich.table import Table
 from _timing import per_call_us
 from roboctl.controllers.joint.hinf import HInfinityController, HInfinityDesign
 from roboctl.models import load_robot
-from roboctl.types import Reference, RobotState
+from roboctl.types import JointReference, RobotState
 
 
 def synthesis_ms(repeats: int = 5) -> tuple[float, float]:
@@ -50,7 +50,7 @@ def main() -> None:
     controller = HInfinityController(model, design, control_period=1e-3)
     build_ms = (time.perf_counter() - start) * 1e3
     state = RobotState(t=0.0, q=model.home + rng.uniform(-0.2, 0.2, 7), v=rng.uniform(-1, 1, 7))
-    reference = Reference(t=0.0, q=model.home, v=np.zeros(7), a=rng.uniform(-1, 1, 7))
+    reference = JointReference(t=0.0, q=model.home, v=np.zeros(7), a=rng.uniform(-1, 1, 7))
     controller.reset(state)
     q, v, a = state.q, state.v, reference.a
 

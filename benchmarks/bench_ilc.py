@@ -28,7 +28,7 @@ from roboctl.models import robot_description
 from roboctl.plants import MujocoPlant
 from roboctl.runtime import simulate
 from roboctl.trajectories import QuinticTrajectory
-from roboctl.types import Reference, RobotState
+from roboctl.types import JointReference, RobotState
 
 CALLS = 20_000
 DURATION = 1.5  # [s] per trial
@@ -63,7 +63,7 @@ def main() -> None:
     wrapped = LearnedFeedforwardController(feedback, table, PERIOD)
     q = model.home + rng.uniform(-0.2, 0.2, model.dof)
     state = RobotState(t=0.7, q=q, v=rng.uniform(-1, 1, model.dof))
-    reference = Reference(t=0.7, q=model.home, v=np.zeros(model.dof), a=np.zeros(model.dof))
+    reference = JointReference(t=0.7, q=model.home, v=np.zeros(model.dof), a=np.zeros(model.dof))
 
     rows: dict[str, tuple[float, float]] = {
         "PD+gravity tick (bare)": per_call_us(lambda: feedback.compute(state, reference)),

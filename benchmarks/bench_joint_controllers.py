@@ -24,10 +24,7 @@ from rich.table import Table
 
 from roboctl import PDGains, PDGravityController, RobotState, robot_description
 from roboctl.controllers.controller import Controller
-from roboctl.controllers.joint.computed_torque import (
-    ComputedTorqueController,
-    ComputedTorqueGains,
-)
+from roboctl.controllers.joint.computed_torque import ComputedTorqueController
 from roboctl.controllers.joint.pd_gravity import FrictionVelocity
 from roboctl.controllers.joint.pid import AntiWindup, PIDController, PIDGains
 from roboctl.controllers.joint.sliding_mode import (
@@ -35,7 +32,7 @@ from roboctl.controllers.joint.sliding_mode import (
     SlidingModeGains,
     SwitchingFunction,
 )
-from roboctl.types import Reference
+from roboctl.types import JointReference
 
 CALLS = 20_000
 SAMPLES = 256
@@ -64,7 +61,7 @@ def per_call_us(function: Callable[[], object], calls: int = CALLS) -> tuple[flo
 
 
 def tick(
-    controller: Controller, inputs: list[tuple[RobotState, Reference]]
+    controller: Controller, inputs: list[tuple[RobotState, JointReference]]
 ) -> Callable[[], object]:
     """A zero-argument call of ``controller.compute`` on the next pre-drawn input."""
     controller.reset(inputs[0][0])
@@ -94,7 +91,7 @@ def main() -> None:
                 q=model.home + rng.uniform(-0.2, 0.2, 7),
                 v=rng.uniform(-1, 1, 7),
             ),
-            Reference(
+            JointReference(
                 t=k * 1e-3,
                 q=model.home + rng.uniform(-0.2, 0.2, 7),
                 v=rng.uniform(-1, 1, 7),
@@ -105,6 +102,7 @@ def main() -> None:
     ]
     friction = description.friction
     pd = PDGains.critically_damped(model)
+    computed_torque = ComputedTorqueController.default_gains(model)
     controllers: dict[str, Controller] = {
         "PID (back-calculation)": PIDController(
             model, PIDGains.defaults(model), control_period=1e-3
@@ -117,9 +115,9 @@ def main() -> None:
         "PD+gravity + friction τ_f(q̇)": PDGravityController(
             model, pd, friction=friction, friction_velocity=FrictionVelocity.MEASURED
         ),
-        "computed torque": ComputedTorqueController(model, ComputedTorqueGains.defaults(model)),
+        "computed torque": ComputedTorqueController(model, computed_torque),
         "computed torque + friction τ_f(q̇_ref)": ComputedTorqueController(
-            model, ComputedTorqueGains.defaults(model), friction=friction
+            model, computed_torque, friction=friction
         ),
         "sliding mode (boundary layer)": SlidingModeController(
             model, SlidingModeGains.defaults(model)

@@ -31,7 +31,7 @@ from roboctl.learning import (
     train,
 )
 from roboctl.models import load_robot
-from roboctl.types import Reference, RobotState
+from roboctl.types import JointReference, RobotState
 
 ENV_ID = "roboctl/Track-v1"
 
@@ -94,7 +94,7 @@ def main() -> None:
 
     model = load_robot("planar2")
     state = RobotState(t=0.0, q=model.home + 0.05, v=np.array([0.1, -0.2]))
-    ref = Reference(t=0.0, q=model.home, v=np.zeros(2), a=np.zeros(2))
+    ref = JointReference(t=0.0, q=model.home, v=np.zeros(2), a=np.zeros(2))
     controller.reset(state)
     observation = controller.interface.observe(state, ref)
     ticks = {

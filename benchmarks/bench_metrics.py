@@ -1,11 +1,12 @@
-"""Metrics and report benchmark: compute_metrics and write_report on 5000-tick Panda runs.
+"""Metrics and report benchmark: summarize and write_report on 5000-tick Panda runs.
 
 Run: python benchmarks/bench_metrics.py [--json]
 
-The runs are 5 s at 1 kHz on the MuJoCo plant: the default joint-space move (PD + gravity) and
-the free-space line task (hybrid force/position). Every figure is the median and the 99th
-percentile of individually timed calls (the machine is shared and noisy; quote medians).
-``write_report`` includes saving the logs, rendering the PNGs (matplotlib, Agg) and the page.
+The runs are 5 s at 1 kHz on the MuJoCo plant (``build_setup`` of the default scenario): the
+default joint-space move (PD + gravity) and the free-space line task (the default task law,
+Cartesian impedance). Every figure is the median and the 99th percentile of individually
+timed calls (the machine is shared and noisy; quote medians). ``write_report`` includes saving
+the logs, rendering the PNGs (matplotlib, Agg) and the page.
 """
 
 from __future__ import annotations
@@ -22,11 +23,12 @@ import numpy as np
 from rich.console import Console
 from rich.table import Table
 
-from roboctl.experiments.joint_motion import JointMotionRun
-from roboctl.experiments.metrics import compute_metrics, tool_tracking
+from roboctl.experiments.metrics import summarize, tool_tracking
 from roboctl.experiments.report import write_report
-from roboctl.experiments.task_motion import TaskKind, TaskMotionRun
+from roboctl.experiments.scenario import Scenario
+from roboctl.experiments.setup import build_setup
 from roboctl.models import load_robot
+from roboctl.runtime.run_log import RunLog
 
 
 def per_call_us(function: Callable[[], object], calls: int, warmup: int = 2) -> tuple[float, float]:
@@ -42,30 +44,33 @@ def per_call_us(function: Callable[[], object], calls: int, warmup: int = 2) -> 
     return float(np.median(samples) / 1e3), float(np.percentile(samples, 99) / 1e3)
 
 
+def run(overrides: dict[str, object]) -> RunLog:
+    """The log of the default Panda scenario with ``overrides``."""
+    return build_setup(Scenario().with_overrides(overrides)).run().log
+
+
 def main() -> None:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     parser.add_argument("--json", action="store_true", help="print one JSON object")
     args = parser.parse_args()
 
     model = load_robot("panda")
-    joint_log = JointMotionRun(duration=5.0).run()
-    task_log, _ = TaskMotionRun(task=TaskKind.LINE, duration=5.0).run()
+    joint_log = run({"duration": 5.0})
+    task_log = run({"duration": 5.0, "reference.task": "line"})
     assert joint_log.steps == task_log.steps == 5000
 
     with tempfile.TemporaryDirectory() as folder:
         out = Path(folder)
         rows: dict[str, tuple[float, float]] = {
-            "compute_metrics, joint run (no model)": per_call_us(
-                lambda: compute_metrics(joint_log), calls=200
-            ),
-            "compute_metrics, joint run (model: limits)": per_call_us(
-                lambda: compute_metrics(joint_log, model), calls=200
+            "summarize, joint run (no model)": per_call_us(lambda: summarize(joint_log), calls=200),
+            "summarize, joint run (model: limits)": per_call_us(
+                lambda: summarize(joint_log, model), calls=200
             ),
             "tool_tracking, task run (5000 × frame_pose)": per_call_us(
                 lambda: tool_tracking(task_log, model), calls=20
             ),
-            "compute_metrics, task run (model)": per_call_us(
-                lambda: compute_metrics(task_log, model), calls=20
+            "summarize, task run (model)": per_call_us(
+                lambda: summarize(task_log, model), calls=20
             ),
             "write_report, 1 joint run": per_call_us(
                 lambda: write_report(out / "one", {"pd": joint_log}, model, title="bench"),

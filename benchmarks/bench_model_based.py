@@ -26,10 +26,9 @@ import numpy as np
 from rich.console import Console
 from rich.table import Table
 
-from roboctl.controllers.joint.computed_torque import (
-    ComputedTorqueController,
-    ComputedTorqueGains,
-)
+from roboctl.controllers.controller import Controller
+from roboctl.controllers.gains import PDGains
+from roboctl.controllers.joint.computed_torque import ComputedTorqueController
 from roboctl.controllers.joint.mpc import MPCController, MPCSettings
 from roboctl.learning.base_parameters import BaseParameters
 from roboctl.learning.identification import JointMotionSamples, identify
@@ -55,7 +54,7 @@ def per_run_ms(function: Callable[[], object], repeats: int = REPEATS) -> tuple[
     return float(np.median(samples) / 1e6), float(np.percentile(samples, 99) / 1e6)
 
 
-def tick_costs_us(controller: MPCController, model, duration: float = 2.0) -> np.ndarray:
+def tick_costs_us(controller: Controller, model, duration: float = 2.0) -> np.ndarray:
     """Per-tick compute times [µs] of ``controller`` regulating panda from a 0.1 rad offset
     (the log's own compute timing, garbage collector off)."""
     goal = model.home
@@ -79,7 +78,7 @@ def main() -> None:
     trajectory = FourierTrajectory.random_within_limits(nominal.limits, 5, 0.2, 1, q0=nominal.home)
     excitation = simulate(
         RigidBodyPlant(truth),
-        ComputedTorqueController(nominal, ComputedTorqueGains.from_natural_frequency(20)),
+        ComputedTorqueController(nominal, PDGains.from_natural_frequency(20)),
         trajectory,
         duration=10.0,
     )
@@ -117,19 +116,18 @@ def main() -> None:
             "solve_max_us": float(solves.max()),
         }
     ct_costs = tick_costs_us(
-        ComputedTorqueController(nominal, ComputedTorqueGains.defaults(nominal)),  # type: ignore[arg-type]
+        ComputedTorqueController(nominal, ComputedTorqueController.default_gains(nominal)),
         nominal,
     )
 
-    def final_error_mm(controller: object) -> float:
+    def final_error_mm(controller: Controller) -> float:
         goal = nominal.home
         start = goal + 0.1 * np.array([1.0, -1.0, 1.0, 1.0, -1.0, 1.0, -1.0])
-        log = simulate(RigidBodyPlant(truth), controller, Setpoint(goal), duration=1.5,  # type: ignore[arg-type]
-                       q0=start)  # fmt: skip
+        log = simulate(RigidBodyPlant(truth), controller, Setpoint(goal), duration=1.5, q0=start)
         target = truth.frame_pose(goal).translation
         return float(1e3 * np.linalg.norm(truth.frame_pose(log.q[-1]).translation - target))
 
-    gains = ComputedTorqueGains.from_natural_frequency(20.0)
+    gains = PDGains.from_natural_frequency(20.0)
     comparison = {
         "computed torque, true model": final_error_mm(ComputedTorqueController(truth, gains)),
         "computed torque, nominal model": final_error_mm(ComputedTorqueController(nominal, gains)),

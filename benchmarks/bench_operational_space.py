@@ -35,7 +35,7 @@ from roboctl.controllers.task_space.operational_space import (
     OperationalSpaceGains,
 )
 from roboctl.models import load_robot
-from roboctl.types import CartesianReference, Reference, RobotState
+from roboctl.types import RobotState, TaskReference
 
 
 def main() -> None:
@@ -51,8 +51,10 @@ def main() -> None:
     pose = model.frame_pose(q)
     target = pin.SE3(pin.exp3(np.array([0.05, -0.03, 0.02])) @ pose.rotation,
                      pose.translation + np.array([0.03, -0.02, 0.04]))  # fmt: skip
-    task = CartesianReference(0.0, target, rng.uniform(-0.1, 0.1, 6), rng.uniform(-1, 1, 6))
-    reference = Reference(0.0, model.home, np.zeros(7), np.zeros(7), task)
+    reference = TaskReference(
+        t=0.0, pose=target, twist=rng.uniform(-0.1, 0.1, 6),
+        acceleration=rng.uniform(-1, 1, 6), posture=model.home,
+    )  # fmt: skip
     state = RobotState(0.0, q, v)
     # A configuration with the flange folded down towards the base: several pairs inside the
     # activation distance, so the repulsion (Jacobians per close pair) is timed too.

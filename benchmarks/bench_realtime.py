@@ -7,16 +7,16 @@ Sections:
 
 (a) computed torque on the panda MuJoCo plant (published friction) at 1 kHz, in real time for
     ``--duration`` s, through ``real_time_run`` (the ``roboctl rt`` path: the registry's
-    ``computed_torque`` is ``ComputedTorqueController(model, ComputedTorqueGains.defaults(model),
-    friction=...)``; a 500 Hz motion layer feeds it): deadline misses, period error
-    p50/p99/max, compute p99;
+    ``computed_torque`` is ``ComputedTorqueController(model,
+    ComputedTorqueController.default_gains(model), friction=...)``, behind the safety layer;
+    a 500 Hz motion layer feeds it): deadline misses, period error p50/p99/max, compute p99;
 (b) a bare loop (no work) at 1 kHz for ``--duration`` s under each pacing: BUSY_WAIT, SLEEP,
     HYBRID, then BUSY_WAIT and HYBRID under SCHED_FIFO (skipped with ``--no-fifo``; needs root
     or CAP_SYS_NICE; the busy-waiting one holds a core at 95 % for the run) — ``--repeats`` runs
     each, interleaved, figures are medians over them;
 (c) PD + gravity at 10 kHz on the panda MuJoCo plant (0.1 ms step) for ``min(duration, 3)`` s:
     overrun percentage, plus the same run in simulated time for its compute budget;
-(d) the per-tick cost of the executor against ``simulate`` in simulated time (same loop).
+(d) the per-tick cost of ``simulate`` against the executor it wraps, in simulated time.
 
 The machine is shared: quote medians, and rerun when the load is high (printed at the top).
 """
@@ -34,10 +34,8 @@ import numpy as np
 from rich.console import Console
 from rich.table import Table
 
-from roboctl.controllers import (
-    PDGains,
-    PDGravityController,
-)
+from roboctl.controllers import PDGains, PDGravityController
+from roboctl.experiments.realtime import real_time_run
 from roboctl.models import robot_description
 from roboctl.plants import MujocoPlant
 from roboctl.runtime import simulate
@@ -48,7 +46,6 @@ from roboctl.runtime.executor import (
     MultiRateExecutor,
     ScheduledLayer,
     TrajectoryLayer,
-    real_time_run,
 )
 from roboctl.runtime.pacing import (
     Pacer,

@@ -22,12 +22,13 @@ import numpy as np
 from rich.console import Console
 from rich.table import Table
 
-from roboctl.controllers import Capability, ComputedTorqueController, ComputedTorqueGains
+from roboctl.capability import Capability
+from roboctl.controllers import ComputedTorqueController
 from roboctl.models import load_robot
 from roboctl.runtime.remote_run import run_remote
 from roboctl.runtime.safety import SafetyController
 from roboctl.trajectories import QuinticTrajectory
-from roboctl.types import Reference, RobotState, TorqueCommand
+from roboctl.types import JointReference, Reference, RobotState, TorqueCommand
 
 sys.path.insert(0, str(Path(__file__).parent))
 from bench_foundation import per_call_us
@@ -55,11 +56,12 @@ def overhead_rows() -> dict[str, tuple[float, float]]:
     rng = np.random.default_rng(0)
     q = model.home + rng.uniform(-0.2, 0.2, 7)
     v = rng.uniform(-0.5, 0.5, 7)
-    ref = Reference(t=0.0, q=model.home, v=np.zeros(7), a=np.zeros(7))
+    ref = JointReference(t=0.0, q=model.home, v=np.zeros(7), a=np.zeros(7))
     rows: dict[str, tuple[float, float]] = {}
+    computed_torque = ComputedTorqueController(model, ComputedTorqueController.default_gains(model))
     for name, inner in (
         ("constant torque", ConstantTorque(model.gravity(q))),
-        ("computed torque", ComputedTorqueController(model, ComputedTorqueGains.defaults(model))),
+        ("computed torque", computed_torque),
     ):
         guarded = SafetyController(inner, model)
         guarded.reset(RobotState(t=0.0, q=q, v=v))
@@ -87,7 +89,7 @@ def main() -> None:
 
     rows = overhead_rows()
     model = load_robot("panda")
-    controller = ComputedTorqueController(model, ComputedTorqueGains.defaults(model))
+    controller = ComputedTorqueController(model, ComputedTorqueController.default_gains(model))
     goal = model.home + 0.3
     trajectory = QuinticTrajectory(model.home, goal, max(args.duration - 0.5, 0.5))
     result = run_remote("panda", controller, trajectory, duration=args.duration)

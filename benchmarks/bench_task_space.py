@@ -9,6 +9,7 @@ shared and noisy; quote medians). Target: Cartesian impedance < 15 µs median.
 from __future__ import annotations
 
 import argparse
+import dataclasses
 import json
 import platform
 
@@ -37,7 +38,7 @@ from roboctl.controllers.task_space.hybrid_force_position import (
     HybridGains,
 )
 from roboctl.models import load_robot
-from roboctl.types import CartesianReference, Reference, RobotState
+from roboctl.types import JointReference, RobotState, TaskReference
 
 
 def main() -> None:
@@ -52,9 +53,16 @@ def main() -> None:
     pose = model.frame_pose(q)
     target = pin.SE3(pin.exp3(rng.uniform(-0.05, 0.05, 3)) @ pose.rotation,
                      pose.translation + rng.uniform(-0.02, 0.02, 3))  # fmt: skip
-    task = CartesianReference(0.0, target, rng.uniform(-0.1, 0.1, 6), rng.uniform(-1, 1, 6))
-    ref = Reference(0.0, model.home, np.zeros(7), np.zeros(7), task)
-    joint_ref = Reference(0.0, model.home, rng.uniform(-1, 1, 7), rng.uniform(-1, 1, 7))
+    ref = TaskReference(
+        t=0.0, pose=target, twist=rng.uniform(-0.1, 0.1, 6),
+        acceleration=rng.uniform(-1, 1, 6), posture=model.home,
+    )  # fmt: skip
+    # Hybrid control regulates the force the reference asks for, along its normal: 10 N
+    # pressing on a horizontal surface.
+    up = np.array([0.0, 0.0, 1.0])
+    contact_ref = dataclasses.replace(ref, wrench=np.concatenate([10.0 * up, np.zeros(3)]),
+                                      normal=up)  # fmt: skip
+    joint_ref = JointReference(0.0, model.home, rng.uniform(-1, 1, 7), rng.uniform(-1, 1, 7))
     state = RobotState(0.0, q, v, rng.uniform(-5, 5, 6))
 
     gains = CartesianImpedanceGains.defaults(model)
@@ -81,7 +89,7 @@ def main() -> None:
             feedforward=JointImpedanceFeedforward.GRAVITY), joint_ref),
         "hybrid force/position (default, null-space posture)": (
             HybridForcePositionController(model, HybridGains.defaults(model),
-                                          control_period=1e-3), ref),
+                                          control_period=1e-3), contact_ref),
     }  # fmt: skip
     rows: dict[str, tuple[float, float]] = {}
     for name, (controller, reference) in laws.items():

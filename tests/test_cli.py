@@ -38,8 +38,8 @@ RUN_KEYS = {
     "rms_joint_error_rad",
     "max_joint_error_rad",
     "max_abs_torque_nm",
-    "compute_us_p50",
-    "compute_us_p99",
+    "compute_time_us_p50",
+    "compute_time_us_p99",
     "realtime_factor",
     "steps",
 }
@@ -75,7 +75,7 @@ def test_run_json_reports_the_metrics(capsys, robot):
     # The move ends at 1 s; after a further second of hold, PD + exact gravity compensation
     # (ω = 20 rad/s, critically damped: e^{-20 t}(1 + 20 t) ≈ 4e-8) has settled.
     assert result["final_joint_error_rad"] < 1e-3
-    assert result["compute_us_p50"] <= result["compute_us_p99"]
+    assert result["compute_time_us_p50"] <= result["compute_time_us_p99"]
 
 
 def test_run_takes_a_urdf_path_and_saves_the_log(tmp_path, capsys):
@@ -136,9 +136,9 @@ def test_run_with_a_velocity_estimator_reports_its_error(capsys):
     assert main(["run", "--robot", "panda", "--duration", "1", "--encoder-counts", "65536",
                  "--velocity-estimator", "kalman", "--json"]) == 0  # fmt: skip
     with_estimator = json.loads(capsys.readouterr().out)
-    assert 0 < with_estimator["rms_velocity_error_rad_s"] < 0.05
+    assert 0 < with_estimator["rms_velocity_estimate_error_rad_s"] < 0.05
     assert main(["run", "--robot", "panda", "--duration", "1", "--json"]) == 0
-    assert "rms_velocity_error_rad_s" not in json.loads(capsys.readouterr().out)
+    assert "rms_velocity_estimate_error_rad_s" not in json.loads(capsys.readouterr().out)
 
 
 def test_encoder_options_are_validated(capsys):
@@ -180,14 +180,25 @@ def test_every_joint_trajectory_runs_from_the_cli(capsys, trajectory):
     assert result["max_joint_error_rad"] < 0.02
 
 
-def test_ilc_reports_one_error_per_trial_and_learns(capsys):
+def test_ilc_reports_its_last_trial_and_learns(capsys):
+    from roboctl.experiments.metrics import summarize
+    from roboctl.experiments.scenario import Scenario, run_scenario
+
     assert main(["run", "--controller", "ilc", "--trials", "4", "--duration", "1.5",
                  "--mass-scale", "1.2", "--json"]) == 0  # fmt: skip
     result = json.loads(capsys.readouterr().out)
-    errors = result["trial_rms_joint_error_rad"]
+    assert result["learning_trials"] == 4  # the metrics are the last trial's, disclosed
+    # The same scenario from Python: every trial's log, the error shrinking trial by trial.
+    scenario = Scenario().with_overrides(
+        {"controller.name": "ilc", "controller.trials": 4, "duration": 1.5,
+         "plant.mass_scale": 1.2}
+    )  # fmt: skip
+    trial_logs = run_scenario(scenario).trial_logs
+    errors = [summarize(log).rms_joint_error_rad for log in trial_logs]
     assert len(errors) == 4
     assert all(later < earlier for earlier, later in itertools.pairwise(errors))
-    assert result["rms_joint_error_rad"] == pytest.approx(errors[-1])
+    # Simulated time is deterministic: the CLI's run is the same run, to the last bit.
+    assert result["rms_joint_error_rad"] == errors[-1]
 
 
 def test_press_task_reports_force_and_cartesian_metrics(capsys):
@@ -195,11 +206,12 @@ def test_press_task_reports_force_and_cartesian_metrics(capsys):
                  "--force-n", "8", "--wall-stiffness", "1e5", "--ft-noise", "0.2",
                  "--json"]) == 0  # fmt: skip
     result = json.loads(capsys.readouterr().out)
-    for key in ("rms_cartesian_error_mm", "max_cartesian_error_mm", "rms_orientation_error_deg",
-                "rms_force_error_n", "max_force_n"):  # fmt: skip
+    for key in ("rms_tool_position_error_mm", "max_tool_position_error_mm",
+                "rms_tool_orientation_error_deg", "rms_force_error_n",
+                "max_normal_force_n"):  # fmt: skip
         assert key in result
     assert result["rms_force_error_n"] < 0.5
-    assert 8.0 <= result["max_force_n"] < 16.0
+    assert 8.0 <= result["max_normal_force_n"] < 16.0
     assert "rms_joint_error_rad" not in result  # joint errors would be against the posture
 
 
@@ -208,7 +220,10 @@ def test_press_task_reports_force_and_cartesian_metrics(capsys):
     [
         (["run", "--controller", "pid", "--task", "line"], "needs a task-space law"),
         (["run", "--controller", "hybrid"], "reference.task: 'hybrid' tracks a tool reference"),
-        (["run", "--trials", "3"], "controller.trials: 3 trials need name = 'ilc'"),
+        (
+            ["run", "--trials", "3"],
+            "controller.trials: 'pd_gravity' does not learn over trials; 3 trials need one of: ilc",
+        ),
     ],
 )
 def test_controller_and_task_must_match(capsys, args, message):
@@ -261,7 +276,7 @@ def test_train_then_run_the_policy(tmp_path, capsys):
 
 
 def test_demo_compares_every_law_and_writes_the_reports(tmp_path, capsys):
-    from roboctl.controllers import CONTROLLERS
+    from roboctl.experiments.registry import CONTROLLERS
 
     assert main(["demo", "--out", str(tmp_path), "--json"]) == 0
     result = json.loads(capsys.readouterr().out)

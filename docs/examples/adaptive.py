@@ -10,7 +10,7 @@ from roboctl.controllers import (
     AdaptiveController,
     AdaptiveGains,
     ComputedTorqueController,
-    ComputedTorqueGains,
+    PDGains,
 )
 from roboctl.trajectories import FourierTrajectory
 
@@ -37,9 +37,7 @@ def run() -> dict[str, RunLog]:
             control_period=1e-3,
             adapted=AdaptedParameters.PAYLOAD,
         ),
-        "computed torque": ComputedTorqueController(
-            model, ComputedTorqueGains.from_natural_frequency(10.0)
-        ),
+        "computed torque": ComputedTorqueController(model, PDGains.from_natural_frequency(10.0)),
     }
     runs = {}
     for label, controller in laws.items():

@@ -8,14 +8,16 @@ from roboctl.controllers.task_space import (
     CartesianImpedanceGains,
     CoriolisCompensation,
 )
-from roboctl.experiments.task_motion import TaskKind, TaskMotionRun
+from roboctl.experiments.scenario import Scenario
+from roboctl.experiments.setup import build_setup
 
 PLOTS = ("force", "cartesian_error")
 
 
 def run() -> dict[str, RunLog]:
-    setup = TaskMotionRun(task=TaskKind.PRESS, duration=3.0)
-    model, plant, reference = setup.build()
+    # The press task: a table 5 mm below the tool, a wrist F/T sensor, press, slide 20 cm.
+    setup = build_setup(Scenario().with_overrides({"reference.task": "press", "duration": 3.0}))
+    model = setup.model
     inner = CartesianImpedanceController(  # ≈ 10× stiffer than the admittance
         model,
         CartesianImpedanceGains.critically_damped(
@@ -24,7 +26,7 @@ def run() -> dict[str, RunLog]:
         coriolis=CoriolisCompensation.CORIOLIS,
     )
     controller = AdmittanceController(inner, AdmittanceGains.defaults(model), 1e-3)
-    log = simulate(plant, controller, reference, duration=3.0)
+    log = simulate(setup.plant, controller, setup.trajectory, duration=3.0)
     return {"admittance (K_d = 500 N/m)": log}
 
 

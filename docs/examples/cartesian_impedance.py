@@ -2,21 +2,26 @@
 
 from roboctl import RunLog, simulate
 from roboctl.controllers.task_space import CartesianImpedanceController, CartesianImpedanceGains
-from roboctl.experiments.task_motion import TaskKind, TaskMotionRun
+from roboctl.experiments.scenario import Scenario
+from roboctl.experiments.setup import build_setup
 
 PLOTS = ("cartesian_error",)
 
 
 def run() -> dict[str, RunLog]:
-    setup = TaskMotionRun(robot="panda", task=TaskKind.LINE, duration=2.0)
+    scenario = Scenario().with_overrides(
+        {"robot": "panda", "reference.task": "line", "duration": 2.0}
+    )
     runs = {}
     for stiffness in (1000.0, 4000.0):  # [N/m]
-        model, plant, reference = setup.build()  # a fresh plant for every run
+        setup = build_setup(scenario)  # a fresh plant for every run
         gains = CartesianImpedanceGains.critically_damped(
-            model, translational_stiffness=stiffness, rotational_stiffness=100.0
+            setup.model, translational_stiffness=stiffness, rotational_stiffness=100.0
         )
-        controller = CartesianImpedanceController(model, gains)
-        runs[f"K = {stiffness:g} N/m"] = simulate(plant, controller, reference, duration=2.0)
+        controller = CartesianImpedanceController(setup.model, gains)
+        runs[f"K = {stiffness:g} N/m"] = simulate(
+            setup.plant, controller, setup.trajectory, duration=2.0
+        )
     return runs
 
 

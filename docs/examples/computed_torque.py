@@ -9,7 +9,7 @@ from roboctl import (
     load_robot,
     simulate,
 )
-from roboctl.controllers import ComputedTorqueController, ComputedTorqueGains
+from roboctl.controllers import ComputedTorqueController
 
 PLOTS = ("joint_error", "torque")
 
@@ -18,9 +18,7 @@ def run() -> dict[str, RunLog]:
     model = load_robot("panda")
     reference = QuinticTrajectory(model.home, model.home + 0.5, duration=0.8)
     laws = {
-        "computed torque": ComputedTorqueController(
-            model, ComputedTorqueGains.from_natural_frequency(20.0)
-        ),
+        "computed torque": ComputedTorqueController(model, PDGains.from_natural_frequency(20.0)),
         "PD + gravity": PDGravityController(
             model, PDGains.critically_damped(model, natural_frequency=20.0)
         ),

@@ -3,9 +3,9 @@
 from roboctl import MujocoPlant, Payload, QuinticTrajectory, RunLog, robot_description, simulate
 from roboctl.controllers import (
     ComputedTorqueController,
-    ComputedTorqueGains,
     HInfinityController,
     HInfinityDesign,
+    PDGains,
 )
 
 PLOTS = ("joint_error",)
@@ -21,7 +21,7 @@ def run() -> dict[str, RunLog]:
             model, design, control_period=1e-3
         ),
         "computed torque, ω = 20 rad/s": lambda: ComputedTorqueController(
-            model, ComputedTorqueGains.from_natural_frequency(20.0)
+            model, PDGains.from_natural_frequency(20.0)
         ),
     }
     runs = {}

@@ -2,25 +2,25 @@
 
 from roboctl import RunLog, simulate
 from roboctl.controllers.task_space import HybridForcePositionController, HybridGains
-from roboctl.experiments.task_motion import TaskKind, TaskMotionRun
+from roboctl.experiments.scenario import Scenario
+from roboctl.experiments.setup import build_setup
 
 PLOTS = ("force", "cartesian_error")
 TARGET_FORCE_N = 10.0
 
 
 def run() -> dict[str, RunLog]:
-    setup = TaskMotionRun(task=TaskKind.PRESS, duration=3.0, force_n=TARGET_FORCE_N)
+    # The task reference carries the target: 10 N along the table's outward normal.
+    scenario = Scenario().with_overrides(
+        {"reference.task": "press", "duration": 3.0, "reference.force_n": TARGET_FORCE_N}
+    )
     runs = {}
     for label, integral in (("PI force loop", 20.0), ("weak integral (ki = 0.5/s)", 0.5)):
-        model, plant, reference = setup.build()
+        setup = build_setup(scenario)
         controller = HybridForcePositionController(
-            model,
-            HybridGains(force_integral=integral),
-            control_period=1e-3,
-            normal=(0.0, 0.0, 1.0),  # the table's outward normal, world frame
-            target_force=TARGET_FORCE_N,
+            setup.model, HybridGains(force_integral=integral), control_period=1e-3
         )
-        runs[label] = simulate(plant, controller, reference, duration=3.0)
+        runs[label] = simulate(setup.plant, controller, setup.trajectory, duration=3.0)
     return runs
 
 

@@ -2,7 +2,8 @@
 
 from roboctl import RunLog, simulate
 from roboctl.controllers.task_space import ImpedanceController, ImpedanceGains
-from roboctl.experiments.task_motion import TaskKind, TaskMotionRun
+from roboctl.experiments.scenario import Scenario
+from roboctl.experiments.setup import build_setup
 
 PLOTS = ("force", "cartesian_error")
 
@@ -10,10 +11,15 @@ PLOTS = ("force", "cartesian_error")
 def run() -> dict[str, RunLog]:
     runs = {}
     for stiffness in (5e3, 5e4):  # table stiffness [N/m], unknown to the controller
-        setup = TaskMotionRun(task=TaskKind.PRESS, duration=3.0, wall_stiffness=stiffness)
-        model, plant, reference = setup.build()
-        controller = ImpedanceController(model, ImpedanceGains.defaults(model))
-        runs[f"table {stiffness:g} N/m"] = simulate(plant, controller, reference, duration=3.0)
+        scenario = Scenario().with_overrides(
+            {"reference.task": "press", "duration": 3.0,
+             "environment.stiffness_n_per_m": stiffness}
+        )  # fmt: skip
+        setup = build_setup(scenario)
+        controller = ImpedanceController(setup.model, ImpedanceGains.defaults(setup.model))
+        runs[f"table {stiffness:g} N/m"] = simulate(
+            setup.plant, controller, setup.trajectory, duration=3.0
+        )
     return runs
 
 

@@ -1,7 +1,7 @@
 """Model predictive control (iLQR) against computed torque at the same ω, on the exact model."""
 
 from roboctl import QuinticTrajectory, RigidBodyPlant, RunLog, load_robot, simulate
-from roboctl.controllers import ComputedTorqueController, ComputedTorqueGains
+from roboctl.controllers import ComputedTorqueController, PDGains
 from roboctl.controllers.joint.mpc import MPCController, MPCSettings
 
 PLOTS = ("joint_error", "torque")
@@ -15,7 +15,7 @@ def run() -> dict[str, RunLog]:
             model, MPCSettings(natural_frequency=20.0), control_period=1e-3
         ),
         "computed torque, ω = 20 rad/s": ComputedTorqueController(
-            model, ComputedTorqueGains.from_natural_frequency(20.0)
+            model, PDGains.from_natural_frequency(20.0)
         ),
     }
     return {

@@ -2,19 +2,20 @@
 
 from roboctl import RunLog, simulate
 from roboctl.controllers.task_space import OperationalSpaceController, OperationalSpaceGains
-from roboctl.experiments.task_motion import TaskKind, TaskMotionRun
+from roboctl.experiments.scenario import Scenario
+from roboctl.experiments.setup import build_setup
 
 PLOTS = ("cartesian_error", "joint_error")
 
 
 def run() -> dict[str, RunLog]:
-    setup = TaskMotionRun(task=TaskKind.CIRCLE, duration=2.5)
+    scenario = Scenario().with_overrides({"reference.task": "circle", "duration": 2.5})
     gains = OperationalSpaceGains.from_natural_frequency(20.0)  # Kp = ω², Kd = 2ω
     runs = {}
     for label, tasks in (("with posture task", None), ("no null-space task", ())):
-        model, plant, reference = setup.build()
-        controller = OperationalSpaceController(model, gains, null_space_tasks=tasks)
-        runs[label] = simulate(plant, controller, reference, duration=2.5)
+        setup = build_setup(scenario)
+        controller = OperationalSpaceController(setup.model, gains, null_space_tasks=tasks)
+        runs[label] = simulate(setup.plant, controller, setup.trajectory, duration=2.5)
     return runs
 
 

@@ -261,7 +261,7 @@ def results_table(runs: Mapping[str, Any], module: ModuleType) -> str:
             values = [float(np.sqrt(np.mean(error**2))), float(error.max())]
         else:
             values = [1e3 * summary.rms_joint_error_rad, 1e3 * summary.max_joint_error_rad]
-        values += [summary.max_abs_torque_nm, summary.compute_us_p50]
+        values += [summary.max_abs_torque_nm, summary.compute_time_us_p50]
         if not all(math.isfinite(v) for v in values):
             raise ValueError(f"the run {label!r} of {module.__file__} has non-finite metrics")
         rows.append("| " + " | ".join([label, *(f"{v:.3g}" for v in values)]) + " |")
@@ -282,7 +282,7 @@ def run_example(name: str) -> tuple[bytes, str]:
 SOURCE = DOCS.parent / "src" / "roboctl"
 #: API pages (``api/<page>.md``): title, and the subpackages (or top-level modules) they cover.
 API_PAGES: dict[str, tuple[str, tuple[str, ...]]] = {
-    "core": ("Core types, errors and the CLI", ("types", "errors", "cli")),
+    "core": ("Core types, errors and the CLI", ("types", "capability", "errors", "cli")),
     "models": ("Models", ("models",)),
     "plants": ("Plants", ("plants",)),
     "trajectories": ("Trajectories", ("trajectories",)),

@@ -24,12 +24,19 @@ from roboctl.errors import (
     SimulationDiverged,
     UnknownName,
 )
-from roboctl.experiments import RunSummary, summarize
+from roboctl.experiments import Metrics, Setup, build_setup, summarize
 from roboctl.models import Payload, RobotDescription, RobotModel, load_robot, robot_description
 from roboctl.plants import JointSensors, MujocoPlant, Plant, RigidBodyPlant
 from roboctl.runtime import RunLog, simulate
 from roboctl.trajectories import QuinticTrajectory, Setpoint, Trajectory
-from roboctl.types import Reference, RobotState, SensorReading, TorqueCommand
+from roboctl.types import (
+    JointReference,
+    Reference,
+    RobotState,
+    SensorReading,
+    TaskReference,
+    TorqueCommand,
+)
 
 __version__ = "0.1.0"
 
@@ -38,7 +45,9 @@ __all__ = [
     "Controller",
     "DimensionMismatch",
     "InvalidGains",
+    "JointReference",
     "JointSensors",
+    "Metrics",
     "MujocoPlant",
     "NonFiniteValue",
     "PDGains",
@@ -54,13 +63,15 @@ __all__ = [
     "RobotModel",
     "RobotState",
     "RunLog",
-    "RunSummary",
     "SensorReading",
     "Setpoint",
+    "Setup",
     "SimulationDiverged",
+    "TaskReference",
     "TorqueCommand",
     "Trajectory",
     "UnknownName",
+    "build_setup",
     "load_robot",
     "robot_description",
     "simulate",

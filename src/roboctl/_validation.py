@@ -8,7 +8,7 @@ from collections.abc import Sequence
 import numpy as np
 
 from roboctl.errors import DimensionMismatch, NonFiniteValue
-from roboctl.types import FloatArray
+from roboctl.types import FloatArray, RobotState
 
 ArrayLike = FloatArray | Sequence[float] | float
 
@@ -48,3 +48,26 @@ def broadcast_vector(name: str, value: ArrayLike, n: int) -> FloatArray:
     if array.ndim == 0:
         array = np.full(n, float(array))
     return as_vector(name, array, n)
+
+
+def check_state(law: str, state: RobotState, dof: int) -> None:
+    """DimensionMismatch naming ``law`` unless ``state.q`` and ``state.v`` have ``dof``
+    entries: the check every control law runs in ``reset`` (NaN is left to the plant's
+    torque check, as in :meth:`~roboctl.models.robot_model.RobotModel.check_q`)."""
+    as_vector(f"{law} state.q", state.q, dof, finite=False)
+    as_vector(f"{law} state.v", state.v, dof, finite=False)
+
+
+def positive_period(control_period: float) -> float:
+    """``control_period`` [s] as a float, or ValueError unless it is a finite positive number
+    of seconds: the check of every component run at a fixed period."""
+    try:
+        period = float(control_period)
+    except (TypeError, ValueError):
+        period = math.nan
+    if not (math.isfinite(period) and period > 0):
+        raise ValueError(
+            f"control_period must be a positive number of seconds, got {control_period!r}; "
+            "pass the period the component is run at, e.g. 1e-3 for 1 kHz"
+        )
+    return period

@@ -4,57 +4,46 @@ from __future__ import annotations
 
 import argparse
 import json
+import math
 import sys
 from collections.abc import Mapping, Sequence
 from pathlib import Path
 from typing import Any
 
-import numpy as np
 import tomllib
 from rich.console import Console
 from rich.markup import escape
 from rich.table import Table
 
-from roboctl.controllers.registry import CONTROLLERS
 from roboctl.errors import RoboctlError
 from roboctl.experiments.advise import advise
 from roboctl.experiments.compare import Comparison, compare
 from roboctl.experiments.demo import run_demo
-from roboctl.experiments.joint_motion import (
-    JointTrajectoryKind,
-    PlantKind,
-    VelocityEstimatorKind,
-)
+from roboctl.experiments.metrics import METRIC_LABELS
+from roboctl.experiments.registry import CONTROLLERS
 from roboctl.experiments.scenario import (
     CLI_FIELDS,
+    JointTrajectoryKind,
+    PlantKind,
     Scenario,
+    TaskKind,
+    VelocityEstimatorKind,
     load_scenario,
     run_scenario,
 )
-from roboctl.experiments.task_motion import TaskKind
 from roboctl.models.builtin import BUILTIN_ROBOTS, load_robot
-from roboctl.runtime.executor import real_time_run
 from roboctl.runtime.pacing import PacingStrategy
 from roboctl.runtime.run_log import RunLog
 
-#: Labels of the metrics the terminal table shows, in order (JSON shows every key).
-_LABELS = {
-    "rms_joint_error_rad": "RMS joint error [rad]",
-    "max_joint_error_rad": "max joint error [rad]",
-    "final_joint_error_rad": "final joint error [rad]",
-    "rms_cartesian_error_mm": "RMS Cartesian error [mm]",
-    "max_cartesian_error_mm": "max Cartesian error [mm]",
-    "rms_orientation_error_deg": "RMS orientation error [deg]",
-    "rms_force_error_n": "RMS force error [N]",
-    "max_force_n": "max normal force [N]",
-    "rms_velocity_error_rad_s": "RMS velocity error [rad/s]",
-    "max_abs_torque_nm": "max |τ| [N·m]",
-    "compute_us_p50": "compute per tick p50 [µs]",
-    "compute_us_p99": "compute per tick p99 [µs]",
-    "realtime_factor": "real-time factor",
-    "steps": "steps",
-    "trial_rms_joint_error_rad": "RMS joint error per trial [rad]",
-}
+#: Metrics the terminal table of ``run`` shows, in order (``--json`` prints every one).
+_SHOWN = (
+    "rms_joint_error_rad", "max_joint_error_rad", "final_joint_error_rad",
+    "rms_tool_position_error_mm", "max_tool_position_error_mm", "rms_tool_orientation_error_deg",
+    "rms_force_error_n", "max_normal_force_n", "target_force_n",
+    "rms_velocity_estimate_error_rad_s", "max_abs_torque_nm", "compute_time_us_p50",
+    "compute_time_us_p99", "control_period_us", "realtime_factor", "steps", "learning_trials",
+    "trial_rms_joint_error_rad",
+)  # fmt: skip
 
 
 def _parser() -> argparse.ArgumentParser:
@@ -169,7 +158,8 @@ def _add_scenario_flags(run: argparse.ArgumentParser) -> None:
         )
 
     flag("robot", "built-in name or MJCF/URDF path")
-    flag("controller", f"one of: {', '.join(CONTROLLERS)}")
+    flag("controller", f"one of: {', '.join(CONTROLLERS)} (default: pd_gravity, or "
+         "cartesian_impedance with --task)")  # fmt: skip
     flag("duration", "simulated time [s]", type=float)
     flag("seed", "seed of every random draw", type=int)
     flag("plant", "mujoco (realistic) or rigid (exact model)", choices=[k.value for k in PlantKind])
@@ -182,7 +172,8 @@ def _add_scenario_flags(run: argparse.ArgumentParser) -> None:
     flag("encoder_noise", "encoder noise standard deviation [rad]", type=float)
     flag("ft_noise", "force/torque sensor noise standard deviation [N]", type=float)
     flag("wall_stiffness", "stiffness of the contact surface [N/m]", type=float)
-    flag("trajectory", "joint-space reference", choices=[k.value for k in JointTrajectoryKind])
+    flag("trajectory", "joint-space reference (minjerk: an alias of quintic)",
+         choices=[*(k.value for k in JointTrajectoryKind), "minjerk"])  # fmt: skip
     flag("task", "task-space task (needs a task-space law)", choices=[k.value for k in TaskKind])
     flag("force_n", "target normal force of contact tasks [N]", type=float)
     flag(
@@ -193,7 +184,7 @@ def _add_scenario_flags(run: argparse.ArgumentParser) -> None:
     flag("control_period", "controller period [s]", type=float)
     flag("gain", "override one gain, e.g. --gain kp=400 (repeatable)", action="append",
          metavar="NAME=VALUE")  # fmt: skip
-    flag("trials", "learning trials for --controller ilc (default 10)", type=int)
+    flag("trials", "learning trials for --controller ilc (default 5)", type=int)
     flag("policy", "trained policy folder for --controller policy (roboctl train --out)",
          metavar="DIR")  # fmt: skip
 
@@ -213,8 +204,9 @@ def _overrides(args: argparse.Namespace) -> dict[str, Any]:
                 overrides[f"{path}.{gain}"] = number
         else:
             overrides[path] = value
-    if args.controller == "ilc" and args.trials is None and args.scenario is None:
-        overrides["controller.trials"] = 10
+    entry = CONTROLLERS.get(args.controller or "")
+    if entry is not None and entry.learns and args.trials is None and args.scenario is None:
+        overrides["controller.trials"] = entry.default_trials
     if args.policy is not None and args.control_period is None:
         overrides["controller.control_period"] = _policy_period(args.policy)
     for item in args.settings:
@@ -271,13 +263,13 @@ def _report(metrics: Mapping[str, Any], title: str, as_json: bool, console: Cons
     table = Table(title=title)
     table.add_column("metric")
     table.add_column("value", justify="right")
-    for key, label in _LABELS.items():
+    for key in _SHOWN:
         if key not in metrics:
             continue
         value = metrics[key]
         if isinstance(value, list):
             text = " ".join(f"{v:.2e}" for v in value)
-        elif key == "steps":
+        elif key in ("steps", "learning_trials"):
             text = str(value)
         elif key == "realtime_factor":
             text = f"{value:.1f}×"
@@ -285,8 +277,16 @@ def _report(metrics: Mapping[str, Any], title: str, as_json: bool, console: Cons
             text = f"{value:.3e}"
         else:
             text = f"{value:.3f}"
-        table.add_row(escape(label), text)  # "[rad]" would otherwise be read as markup
+        # "[rad]" would otherwise be read as markup.
+        label = METRIC_LABELS.get(key, "RMS joint error per trial [rad]")
+        table.add_row(escape(label), text)
     console.print(table)
+    if metrics.get("compute_exceeds_period"):
+        console.print(
+            f"[bold red]warning:[/bold red] compute p99 {metrics['compute_time_us_p99']:.1f} µs "
+            f"exceeds the control period {metrics['control_period_us']:.1f} µs: this law "
+            "would not keep up in real time"
+        )
 
 
 def _scenario(args: argparse.Namespace) -> Scenario:
@@ -297,38 +297,26 @@ def _scenario(args: argparse.Namespace) -> Scenario:
 def _ranking_table(comparison: Comparison, title: str) -> Table:
     metric = comparison.metric
     table = Table(title=title)
-    for column in ("rank", "controller", _LABELS.get(metric, metric), "max |τ| [N·m]",
+    for column in ("rank", "controller", METRIC_LABELS.get(metric, metric), "max |τ| [N·m]",
                    "compute p50 [µs]"):  # fmt: skip
         table.add_column(escape(column), justify="left" if column == "controller" else "right")
     for rank, entry in enumerate(comparison.ranking, start=1):
         m = entry.metrics
         table.add_row(
             str(rank),
-            entry.controller,
+            escape(entry.label),
             f"{entry.score:.4g}",
             f"{m.get('max_abs_torque_nm', float('nan')):.2f}",
-            f"{m.get('compute_us_p50', float('nan')):.1f}",
+            f"{m.get('compute_time_us_p50', float('nan')):.1f}",
         )
     return table
 
 
 def _write_report(out: str, scenario: Scenario, runs: dict[str, RunLog], title: str) -> str:
     """Report of ``runs`` (all on ``scenario``'s setup) in ``out``; returns the page's path."""
-    from roboctl.experiments.metrics import compute_metrics
     from roboctl.experiments.report import write_report
 
-    model = load_robot(scenario.robot)
-    contact = scenario.reference.task is TaskKind.PRESS
-    metrics = {
-        name: compute_metrics(
-            log,
-            model,
-            target_force=scenario.reference.force_n if contact else None,
-            surface_normal=np.array([0.0, 0.0, 1.0]) if contact else None,
-        )
-        for name, log in runs.items()
-    }
-    return str(write_report(out, runs, model, title=title, metrics=metrics))
+    return str(write_report(out, runs, load_robot(scenario.robot), title=title))
 
 
 def _compare(args: argparse.Namespace, console: Console) -> None:
@@ -336,7 +324,7 @@ def _compare(args: argparse.Namespace, console: Console) -> None:
     scenario = _scenario(args)
     comparison = compare(scenario, names)
     if args.out:
-        runs = {entry.controller: entry.log for entry in comparison.ranking}
+        runs = {entry.label: entry.log for entry in comparison.ranking}
         page = _write_report(args.out, scenario, runs, "roboctl compare")
         if not args.json:
             console.print(f"report: {escape(page)}")
@@ -352,22 +340,28 @@ def _advise(args: argparse.Namespace, console: Console) -> None:
         print(json.dumps(advice.to_dict()))
         return
     for rule in advice.rules:
-        console.print(f"• {escape(rule.fact)} → candidates: {', '.join(rule.candidates)}")
-    console.print(_ranking_table(advice.comparison, "measured on this scenario"))
+        console.print(f"• {escape(rule.fact)} → theory suggests: {', '.join(rule.candidates)}")
+    console.print(_ranking_table(advice.comparison, "every law that applies, measured here"))
+    for skipped in advice.skipped:
+        console.print(f"  not measured: {escape(skipped.controller)} — {escape(skipped.reason)}")
     best, ranking = advice.comparison.best, advice.comparison.ranking
     evidence = ""
     if len(ranking) > 1 and best.score > 0:
         runner_up = ranking[1]
         evidence = (
             f": {advice.comparison.metric} {best.score:.3g} vs {runner_up.score:.3g} for "
-            f"{runner_up.controller} ({runner_up.score / best.score:.1f}× lower)"
+            f"{runner_up.label} ({runner_up.score / best.score:.1f}× lower)"
         )
-    console.print(f"recommendation: [bold]{best.controller}[/bold]{escape(evidence)}")
+    console.print(f"recommendation: [bold]{escape(best.label)}[/bold]{escape(evidence)}")
 
 
 def _realtime(args: argparse.Namespace, console: Console) -> None:
+    from roboctl.experiments.realtime import REMOTE_RATE_HZ, real_time_run, remote_run
+
     if args.remote:
-        stats = _remote_run(args)
+        if args.rate != REMOTE_RATE_HZ:
+            raise ValueError("the UDP robot server runs at 1 kHz; drop --rate or pass --rate 1000")
+        stats = remote_run(args.robot, args.controller, duration_s=args.duration, loss=args.loss)
     else:
         stats = real_time_run(
             args.robot,
@@ -387,39 +381,6 @@ def _realtime(args: argparse.Namespace, console: Console) -> None:
         if isinstance(value, int | float) and not isinstance(value, bool):
             table.add_row(escape(key), f"{value:.4g}")
     console.print(table)
-
-
-def _remote_run(args: argparse.Namespace) -> dict[str, object]:
-    """``rt --remote``: the controller here, the robot in a server process over UDP."""
-    from roboctl.controllers.registry import build_controller
-    from roboctl.runtime.remote_run import run_remote
-    from roboctl.trajectories.quintic import QuinticTrajectory
-
-    if args.rate != 1000.0:
-        raise ValueError("the UDP robot server runs at 1 kHz; drop --rate or pass --rate 1000")
-    model = load_robot(args.robot)
-    controller = build_controller(args.controller, model, control_period=1e-3)
-    signs = np.where(np.arange(model.dof) % 2 == 0, 1.0, -1.0)
-    target = np.clip(model.home + 0.25 * signs, model.limits.position_min + 0.1,
-                     model.limits.position_max - 0.1)  # fmt: skip
-    reference = QuinticTrajectory(model.home, target, args.duration / 2)
-    result = run_remote(
-        args.robot, controller, reference, duration=args.duration, loss_probability=args.loss
-    )
-    p50, p99, worst = result.period_error_percentiles_us()
-    link = result.link
-    return {
-        "robot": args.robot,
-        "controller": args.controller,
-        "ticks": result.ticks,
-        "deadline_misses": link.deadline_misses,
-        "period_error_us_p50": p50,
-        "period_error_us_p99": p99,
-        "period_error_us_max": worst,
-        "states_lost": link.states_lost,
-        "safety_trips": len(result.trips),
-        "fault": result.fault,
-    }
 
 
 def _train(args: argparse.Namespace, console: Console) -> None:
@@ -458,15 +419,22 @@ def _run(args: argparse.Namespace, console: Console) -> None:
         if isinstance(s.reference.task, TaskKind)
         else (s.reference.trajectory.value)
     )
-    title = f"{s.controller.name} on {s.robot} ({s.plant.kind.value} plant, {what})"
+    title = f"{s.law} on {s.robot} ({s.plant.kind.value} plant, {what})"
     if args.out:
         out = Path(args.out)
         out.mkdir(parents=True, exist_ok=True)
-        scenario.save(out / "scenario.toml")  # the exact setup, to rerun with `roboctl run`
-        page = _write_report(args.out, scenario, {s.controller.name: result.log}, title)
+        # The exact setup, gains as used, to rerun with `roboctl run`.
+        result.used_scenario(scenario).save(out / "scenario.toml")
+        page = _write_report(args.out, scenario, {s.law: result.log}, title)
         if not args.json:
             console.print(f"report: {escape(page)}")
-    _report(result.metrics, title, args.json, console)
+    shown: dict[str, Any] = dict(result.metrics)
+    if result.trial_logs:
+        # A learning law's progress, trial by trial (the metrics are the last trial's).
+        shown["trial_rms_joint_error_rad"] = [
+            math.sqrt(float((log.joint_error**2).mean())) for log in result.trial_logs
+        ]
+    _report(shown, title, args.json, console)
 
 
 def main(argv: Sequence[str] | None = None) -> int:

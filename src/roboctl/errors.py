@@ -145,3 +145,23 @@ class TrajectoryLimitViolation(RoboctlError, ValueError):
         super().__init__(
             f"joint index {joint} {quantity} {value:.4g} {unit} {broken} at t={t:.3f} s; {remedy}"
         )
+
+
+class CapabilityMissing(RoboctlError, ValueError):
+    """A controller (or layer) requires what nothing in the setup provides.
+
+    Raised when a setup or an engine is built, before anything runs.
+
+    Attributes:
+        missing: The missing capabilities (a ``Capability`` flag).
+    """
+
+    def __init__(self, message: str, *, missing: object) -> None:
+        self.missing = missing
+        super().__init__(message)
+
+
+class CommunicationFault(RoboctlError):
+    """The robot link lost contact: too many ticks without a state, or the robot reported
+    its own communication safe state. The engine trips the servo's safety layer
+    (``TripSource.COMMUNICATION``) and ends the run: there is no robot left to command."""

@@ -1,13 +1,17 @@
 """Values that flow through one control tick: state, reference, command, sensor readings.
 
-All are frozen, slotted dataclasses of NumPy arrays. They are built once per tick on the hot
-path, so they do not validate themselves; the boundaries that accept user input (plants,
-controllers' ``reset``, trajectories' constructors) do.
+All are immutable named tuples of NumPy arrays (the arrays they hold are never written to
+after the tuple is built). They are built several times per tick on the hot path, so they do
+not validate themselves — the boundaries that accept user input (plants, controllers'
+``reset``, trajectories' constructors) do — and they are named tuples rather than frozen
+dataclasses because a frozen dataclass costs four times as much to build (about 1.6 µs
+against 0.4 µs here), which on a 1 kHz tick with five of them is a tenth of the engine's
+budget. Use ``value._replace(field=...)`` for a modified copy.
 """
 
 from __future__ import annotations
 
-from dataclasses import dataclass
+from typing import NamedTuple
 
 import numpy as np
 import pinocchio as pin
@@ -16,8 +20,7 @@ from numpy.typing import NDArray
 FloatArray = NDArray[np.float64]
 
 
-@dataclass(frozen=True, slots=True)
-class RobotState:
+class RobotState(NamedTuple):
     """What a controller may know about the robot at one instant.
 
     Attributes:
@@ -34,8 +37,7 @@ class RobotState:
     wrench: FloatArray | None = None
 
 
-@dataclass(frozen=True, slots=True)
-class Reference:
+class JointReference(NamedTuple):
     """Desired joint motion at one instant.
 
     Attributes:
@@ -43,19 +45,56 @@ class Reference:
         q: Desired joint positions [rad], shape (n,).
         v: Desired joint velocities [rad/s], shape (n,).
         a: Desired joint accelerations [rad/s²], shape (n,).
-        task: Desired tool motion for task-space controllers; ``None`` for joint-space tasks.
-            With a task, ``q`` is the posture the null space is pulled toward.
     """
 
     t: float
     q: FloatArray
     v: FloatArray
     a: FloatArray
-    task: CartesianReference | None = None
 
 
-@dataclass(frozen=True, slots=True)
-class TorqueCommand:
+class TaskReference(NamedTuple):
+    """Desired tool motion and interaction at one instant, in the world frame.
+
+    Attributes:
+        t: Time [s].
+        pose: Tool pose in the world frame (``world_T_tool``: rotation [-], translation [m]).
+        twist: Tool velocity (6,) [m/s, rad/s], linear part first, world-aligned: the linear
+            velocity of the tool-frame origin and the angular velocity, both in world axes.
+        acceleration: Classical acceleration (6,) [m/s², rad/s²], the time derivative of
+            ``twist``, world axes, linear part first.
+        posture: Joint posture [rad], shape (n,), that redundant arms are pulled toward in
+            the null space.
+        wrench: Desired wrench (6,) [N, N·m] that the environment exerts on the tool (the F/T
+            sensor's convention: world axes, linear first, torque about the tool origin), e.g.
+            ``[0, 0, 10, 0, 0, 0]`` to press with 10 N on a table whose normal is +z; ``None``
+            in free space.
+        normal: Unit contact-surface normal (3,) in the world frame, pointing out of the
+            surface toward the tool; ``None`` in free space.
+    """
+
+    t: float
+    pose: pin.SE3
+    twist: FloatArray
+    acceleration: FloatArray
+    posture: FloatArray
+    wrench: FloatArray | None = None
+    normal: FloatArray | None = None
+
+    @property
+    def target_force(self) -> float | None:
+        """Desired normal contact force ``wrench · normal`` [N] (positive: pressing), or
+        ``None`` without a contact normal or desired wrench."""
+        if self.normal is None or self.wrench is None:
+            return None
+        return float(self.wrench[:3] @ self.normal)
+
+
+#: What a controller tracks: a joint motion, or a tool motion with its interaction.
+Reference = JointReference | TaskReference
+
+
+class TorqueCommand(NamedTuple):
     """Joint torques a controller asks for.
 
     Attributes:
@@ -65,8 +104,7 @@ class TorqueCommand:
     tau: FloatArray
 
 
-@dataclass(frozen=True, slots=True)
-class SensorReading:
+class SensorReading(NamedTuple):
     """What a plant's sensors report after a step.
 
     Attributes:
@@ -87,8 +125,7 @@ class SensorReading:
     wrench: FloatArray | None = None
 
 
-@dataclass(frozen=True, slots=True)
-class CartesianReference:
+class CartesianReference(NamedTuple):
     """Desired tool motion at one instant, in the world frame.
 
     Attributes:

@@ -5,6 +5,8 @@ from __future__ import annotations
 import numpy as np
 import pytest
 
+from roboctl.capability import Capability
+from roboctl.controllers.controller import ReportsDiagnostics
 from roboctl.controllers.joint.adaptive import (
     AdaptedParameters,
     AdaptiveController,
@@ -17,7 +19,7 @@ from roboctl.models import Payload, RobotModel, load_robot
 from roboctl.plants import JointSensors, RigidBodyPlant
 from roboctl.runtime import RunLog, simulate
 from roboctl.trajectories import Setpoint
-from roboctl.types import Reference, RobotState
+from roboctl.types import JointReference, RobotState
 
 from ..conftest import ROBOTS, random_configuration
 from .test_conformance import check_controller
@@ -29,6 +31,8 @@ PAYLOAD = Payload(mass=2.0, com=(0.0, 0.0, 0.05), inertia=np.diag([4e-3, 4e-3, 2
 class SumOfSines:
     """``q(t) = centre + Σ_k A_k sin(2π f_k t)`` per joint: a persistently exciting reference
     (local, so these tests do not depend on the Fourier trajectory module)."""
+
+    provides = Capability.JOINT_REFERENCE
 
     def __init__(self, centre: np.ndarray, amplitudes: np.ndarray, frequencies: np.ndarray):
         self.centre = centre
@@ -43,9 +47,9 @@ class SumOfSines:
     def duration(self) -> float:
         return np.inf
 
-    def sample(self, t: float) -> Reference:
+    def sample(self, t: float) -> JointReference:
         sin, cos, A, w = np.sin(self.omega * t), np.cos(self.omega * t), self.amplitudes, self.omega
-        return Reference(
+        return JointReference(
             t=t,
             q=self.centre + (A * sin).sum(0),
             v=(A * w * cos).sum(0),
@@ -56,15 +60,16 @@ class SumOfSines:
 class SlotineLiReference:
     """Slotine & Li's ``q_d = (30°, 45°)(1 − cos 2πt)``."""
 
+    provides = Capability.JOINT_REFERENCE
     amplitude = np.deg2rad([30.0, 45.0])  # [rad]
     dof = 2
     duration = np.inf
 
-    def sample(self, t: float) -> Reference:
+    def sample(self, t: float) -> JointReference:
         w = 2 * np.pi
         A = self.amplitude
         c, s = np.cos(w * t), np.sin(w * t)
-        return Reference(t=t, q=A * (1 - c), v=A * w * s, a=A * w * w * c)
+        return JointReference(t=t, q=A * (1 - c), v=A * w * s, a=A * w * w * c)
 
 
 def panda_excitation(model: RobotModel) -> SumOfSines:
@@ -121,7 +126,7 @@ def test_with_exact_parameters_the_law_is_feedforward_plus_damping_on_s(rng):
     controller = AdaptiveController(model, gains, control_period=PERIOD)  # θ̂(0) = π
     q, q_d = random_configuration(model, rng), random_configuration(model, rng)
     v, v_d, a_d = rng.uniform(-1.0, 1.0, (3, model.dof))
-    state, ref = RobotState(0.0, q, v), Reference(0.0, q_d, v_d, a_d)
+    state, ref = RobotState(0.0, q, v), JointReference(0.0, q_d, v_d, a_d)
     controller.reset(state)
     lam = gains.bandwidth
     v_r, a_r, s = v_d + lam * (q_d - q), a_d + lam * (v_d - v), (v_d - v) + lam * (q_d - q)
@@ -338,12 +343,17 @@ def test_reset_restores_the_initial_estimate_and_clears_the_history(rng):
     controller = AdaptiveController(model, AdaptiveGains.defaults(model), control_period=PERIOD,
                                     adapted=AdaptedParameters.PAYLOAD)  # fmt: skip
     state = RobotState(0.0, model.home, np.zeros(6))
-    ref = Reference(0.0, model.home + 0.3, np.ones(6), np.ones(6))
+    ref = JointReference(0.0, model.home + 0.3, np.ones(6), np.ones(6))
     controller.reset(state)
     for _ in range(2000):  # past the first history buffer: it must grow, not overflow
         controller.compute(state, ref)
     assert controller.estimate_history.shape == (2000, 10)
     assert not np.array_equal(controller.parameter_estimate, np.zeros(10))
+    # The engine logs the history through the declared diagnostics interface.
+    assert isinstance(controller, ReportsDiagnostics)
+    np.testing.assert_array_equal(
+        controller.diagnostics()["parameter_estimate"], controller.estimate_history
+    )
     for _ in range(2):
         controller.reset(state)
         np.testing.assert_array_equal(controller.parameter_estimate, np.zeros(10))
@@ -377,7 +387,7 @@ def test_a_diagonal_gamma_matrix_equals_the_vector(rng):
                                         adapted=AdaptedParameters.PAYLOAD)  # fmt: skip
         state = RobotState(0.0, model.home, np.zeros(7))
         controller.reset(state)
-        ref = Reference(0.0, model.home + 0.1, np.ones(7), np.ones(7))
+        ref = JointReference(0.0, model.home + 0.1, np.ones(7), np.ones(7))
         runs.append([controller.compute(state, ref).tau for _ in range(5)])
     np.testing.assert_allclose(runs[0], runs[1], rtol=1e-13, atol=1e-12)
     assert not np.array_equal(runs[0][0], runs[0][-1])  # the estimate did move

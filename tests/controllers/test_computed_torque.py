@@ -6,17 +6,15 @@ from __future__ import annotations
 import numpy as np
 import pytest
 
-from roboctl.controllers.joint.computed_torque import (
-    ComputedTorqueController,
-    ComputedTorqueGains,
-)
+from roboctl.controllers.gains import PDGains
+from roboctl.controllers.joint.computed_torque import ComputedTorqueController
 from roboctl.controllers.joint.pd_gravity import FrictionVelocity
 from roboctl.errors import DimensionMismatch, InvalidGains
 from roboctl.models import load_robot, robot_description
 from roboctl.plants import RigidBodyPlant
 from roboctl.runtime import simulate
 from roboctl.trajectories import QuinticTrajectory
-from roboctl.types import Reference, RobotState
+from roboctl.types import JointReference, RobotState
 
 from ..conftest import ROBOTS, random_configuration
 from .test_conformance import check_controller
@@ -46,9 +44,7 @@ def deviation_from_closed_form(
     plant = RigidBodyPlant(
         plant_model or model, timestep=control_period / substeps, apply_torque_limits=False
     )
-    controller = ComputedTorqueController(
-        model, ComputedTorqueGains.from_natural_frequency(OMEGA, 1.0)
-    )
+    controller = ComputedTorqueController(model, PDGains.from_natural_frequency(OMEGA, 1.0))
     log = simulate(plant, controller, reference, duration=1.5, control_period=control_period,
                    q0=start.q - E0, v0=start.v - DE0)  # fmt: skip
     return float(np.abs(log.joint_error - closed_form_error(log.t)).max())
@@ -86,12 +82,12 @@ def test_one_rnea_call_is_the_full_formula():
     # τ = M (q̈_ref + Kp e + Kd ė) + C q̇ + g, formed term by term, at random states.
     model = load_robot("panda")
     rng = np.random.default_rng(7)
-    gains = ComputedTorqueGains(kp=rng.uniform(50, 150, 7), kd=rng.uniform(5, 30, 7))
+    gains = PDGains(kp=rng.uniform(50, 150, 7), kd=rng.uniform(5, 30, 7))
     controller = ComputedTorqueController(model, gains)
     for _ in range(5):
         q, v = random_configuration(model, rng), rng.uniform(-1, 1, 7)
-        ref = Reference(0.0, random_configuration(model, rng), rng.uniform(-1, 1, 7),
-                        rng.uniform(-1, 1, 7))  # fmt: skip
+        ref = JointReference(0.0, random_configuration(model, rng), rng.uniform(-1, 1, 7),
+                             rng.uniform(-1, 1, 7))  # fmt: skip
         a = ref.a + gains.kp * (ref.q - q) + gains.kd * (ref.v - v)
         terms = model.at(q, v)
         expected = terms.M @ a + terms.C @ v + terms.g
@@ -104,43 +100,43 @@ def test_friction_compensation_adds_the_law_at_the_chosen_velocity(velocity):
     description = robot_description("panda")
     model = description.build_model()
     friction = description.friction
-    gains = ComputedTorqueGains.defaults(model)
+    gains = ComputedTorqueController.default_gains(model)
     plain = ComputedTorqueController(model, gains)
     compensated = ComputedTorqueController(
         model, gains, friction=friction, friction_velocity=velocity
     )
     state = RobotState(0.0, model.home, np.full(7, 0.3))
-    ref = Reference(0.0, model.home + 0.01, np.full(7, -0.2), np.zeros(7))
+    ref = JointReference(0.0, model.home + 0.01, np.full(7, -0.2), np.zeros(7))
     v = ref.v if velocity is FrictionVelocity.REFERENCE else state.v
     difference = compensated.compute(state, ref).tau - plain.compute(state, ref).tau
     np.testing.assert_allclose(difference, friction.torque(v), rtol=1e-12)
 
 
 def test_gains_helper_gives_the_second_order_coefficients():
-    gains = ComputedTorqueGains.from_natural_frequency(8.0, 0.5)
+    gains = PDGains.from_natural_frequency(8.0, 0.5)
     np.testing.assert_array_equal(gains.kp, [64.0])  # ω² [1/s²]
     np.testing.assert_array_equal(gains.kd, [8.0])  # 2ζω [1/s]
-    defaults = ComputedTorqueGains.defaults(load_robot("ur5"))
+    defaults = ComputedTorqueController.default_gains(load_robot("ur5"))
     np.testing.assert_array_equal(defaults.kp, np.full(6, 400.0))
 
 
 def test_gains_are_validated_with_the_offending_field_named():
     with pytest.raises(InvalidGains, match=r"'kp'.*positive"):
-        ComputedTorqueGains(kp=[1.0, 0.0], kd=[1.0, 1.0])
+        PDGains(kp=[1.0, 0.0], kd=[1.0, 1.0])
     with pytest.raises(InvalidGains, match=r"'kd'.*finite"):
-        ComputedTorqueGains(kp=1.0, kd=np.inf)
+        PDGains(kp=1.0, kd=np.inf)
     with pytest.raises(InvalidGains, match="'kd': has 3 entries but kp has 2"):
-        ComputedTorqueGains(kp=[1.0, 2.0], kd=[1.0, 2.0, 3.0])
+        PDGains(kp=[1.0, 2.0], kd=[1.0, 2.0, 3.0])
     with pytest.raises(InvalidGains, match="'kp': has 3 entries for a robot with 7 joints"):
-        ComputedTorqueController(load_robot("panda"), ComputedTorqueGains(kp=[1, 2, 3], kd=1))
+        ComputedTorqueController(load_robot("panda"), PDGains(kp=[1, 2, 3], kd=1))
     with pytest.raises(InvalidGains, match=r"'natural_frequency'.*positive"):
-        ComputedTorqueGains.from_natural_frequency(0.0)
+        PDGains.from_natural_frequency(0.0)
     with pytest.raises(InvalidGains, match=r"'damping_ratio'.*non-negative"):
-        ComputedTorqueGains.from_natural_frequency(10.0, -1.0)
+        PDGains.from_natural_frequency(10.0, -1.0)
     with pytest.raises(DimensionMismatch, match="friction"):
         ComputedTorqueController(
             load_robot("ur5"),
-            ComputedTorqueGains.defaults(load_robot("ur5")),
+            ComputedTorqueController.default_gains(load_robot("ur5")),
             friction=robot_description("panda").friction,
         )
 
@@ -148,5 +144,5 @@ def test_gains_are_validated_with_the_offending_field_named():
 @pytest.mark.parametrize("robot", ROBOTS)
 def test_conforms_on_every_robot(robot, rng):
     model = load_robot(robot)
-    check_controller(ComputedTorqueController(model, ComputedTorqueGains.defaults(model)),
+    check_controller(ComputedTorqueController(model, ComputedTorqueController.default_gains(model)),
                      model, rng)  # fmt: skip

@@ -5,33 +5,52 @@ from __future__ import annotations
 import numpy as np
 import pytest
 
-from roboctl.controllers import CONTROLLERS, Capability, Controller, build_controller
+from roboctl.capability import Capability
+from roboctl.controllers import Controller
 from roboctl.errors import DimensionMismatch, UnknownName
+from roboctl.experiments.registry import CONTROLLERS, build_controller
 from roboctl.models import load_robot
-from roboctl.types import Reference, RobotState
+from roboctl.types import JointReference, Reference, RobotState
 
 from ..conftest import ROBOTS, random_configuration
 
 
-def check_controller(controller: Controller, model, rng: np.random.Generator) -> None:
-    """Shapes, finite output, determinism, reset idempotence, declared requirements."""
+def check_controller(
+    controller: Controller, model, rng: np.random.Generator, *, task_space: bool = False
+) -> None:
+    """Shapes, finite output, determinism, reset idempotence, declared requirements.
+
+    ``task_space`` says which reference the law is fed — joint references, or tool references
+    (with a measured wrench for a law that requires one) — and which one it must declare
+    it requires."""
+    from .task_space.helpers import random_task_reference
+
     assert isinstance(controller, Controller)
-    assert isinstance(type(controller).requires, Capability)
+    requires = controller.requires
+    assert isinstance(requires, Capability)
+    wanted, other = Capability.JOINT_REFERENCE, Capability.TASK_REFERENCE
+    if task_space:
+        wanted, other = other, wanted
+    assert wanted in requires
+    assert other not in requires
     assert controller.dof == model.dof
-    states = []
+    needs_wrench = Capability.FT_SENSOR in requires
+    states: list[tuple[RobotState, Reference]] = []
     for k in range(5):
-        q = random_configuration(model, rng)
-        states.append(
-            (
-                RobotState(t=k * 1e-3, q=q, v=rng.uniform(-1, 1, model.dof)),
-                Reference(
-                    t=k * 1e-3,
-                    q=random_configuration(model, rng),
-                    v=rng.uniform(-1, 1, model.dof),
-                    a=rng.uniform(-1, 1, model.dof),
-                ),
+        t, q = k * 1e-3, random_configuration(model, rng)
+        wrench = rng.uniform(-5, 5, 6) if needs_wrench else None
+        state = RobotState(t=t, q=q, v=rng.uniform(-1, 1, model.dof), wrench=wrench)
+        reference: Reference
+        if task_space:
+            reference = random_task_reference(model, rng, t, q)
+        else:
+            reference = JointReference(
+                t=t,
+                q=random_configuration(model, rng),
+                v=rng.uniform(-1, 1, model.dof),
+                a=rng.uniform(-1, 1, model.dof),
             )
-        )
+        states.append((state, reference))
 
     def run() -> list[np.ndarray]:
         controller.reset(states[0][0])
@@ -44,8 +63,10 @@ def check_controller(controller: Controller, model, rng: np.random.Generator) ->
         assert tau_a.shape == (model.dof,)
         assert np.isfinite(tau_a).all()
         np.testing.assert_array_equal(tau_a, tau_b)
+    bad = np.zeros(model.dof + 1)
+    wrench = np.zeros(6) if needs_wrench else None
     with pytest.raises(DimensionMismatch):
-        controller.reset(RobotState(t=0.0, q=np.zeros(model.dof + 1), v=np.zeros(model.dof + 1)))
+        controller.reset(RobotState(t=0.0, q=bad, v=bad, wrench=wrench))
 
 
 # `policy` needs a trained policy file: tests/learning/test_policy_controller.py runs the
@@ -56,9 +77,10 @@ def test_registered_controller_conforms(name, robot, rng):
     from .task_space.helpers import check_task_space_controller
 
     model = load_robot(robot)
-    controller = build_controller(name, model)
+    controller = build_controller(name, model).controller
     if CONTROLLERS[name].task_space:
-        # Same checks, with tool references (and a wrench for laws that need one).
+        # Same checks, with tool references (and a wrench for laws that need one), plus
+        # MissingTaskReference for a joint reference.
         check_task_space_controller(controller, model, rng)
     else:
         check_controller(controller, model, rng)

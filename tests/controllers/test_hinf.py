@@ -21,7 +21,7 @@ from roboctl.models import Payload, load_robot
 from roboctl.plants import RigidBodyPlant
 from roboctl.runtime import simulate
 from roboctl.trajectories import QuinticTrajectory
-from roboctl.types import Reference, RobotState, TorqueCommand
+from roboctl.types import JointReference, Reference, RobotState, TorqueCommand
 
 PERIOD = 1e-3  # [s], 1 kHz joint loop
 
@@ -142,7 +142,7 @@ def test_vectorised_state_update_is_the_discrete_controller_on_every_joint(panda
     c.reset(RobotState(t=0.0, q=q, v=v))
     u = np.empty((steps, 7))
     for k in range(steps):
-        ref = Reference(t=k * PERIOD, q=q + e[k], v=v + e_dot[k], a=np.zeros(7))
+        ref = JointReference(t=k * PERIOD, q=q + e[k], v=v + e_dot[k], a=np.zeros(7))
         tau = c.compute(RobotState(t=k * PERIOD, q=q, v=v), ref).tau
         u[k] = np.linalg.solve(M, tau - h)
     s = c.synthesis
@@ -218,7 +218,7 @@ def test_reset_clears_the_controller_states(panda_hinf, rng):
     c, model = panda_hinf, panda_hinf.model
     state = RobotState(t=0.0, q=model.home, v=np.zeros(7))
     refs = [
-        Reference(t=0.0, q=model.home + rng.normal(scale=0.05, size=7), v=np.zeros(7),
+        JointReference(t=0.0, q=model.home + rng.normal(scale=0.05, size=7), v=np.zeros(7),
                   a=np.zeros(7))
         for _ in range(5)
     ]  # fmt: skip

@@ -10,7 +10,7 @@ in tests/runtime/test_trials.py.
 from __future__ import annotations
 
 import itertools
-from typing import ClassVar, NamedTuple
+from typing import NamedTuple
 
 import numpy as np
 import pytest
@@ -22,9 +22,9 @@ from roboctl.controllers.joint.ilc_update import IterativeLearningUpdate, Learni
 from roboctl.errors import DimensionMismatch, InvalidGains, NonFiniteValue, RoboctlError
 from roboctl.models import load_robot, robot_description
 from roboctl.plants import MujocoPlant
-from roboctl.runtime import ClosedLoop, simulate
+from roboctl.runtime import control_loop, simulate
 from roboctl.trajectories import QuinticTrajectory
-from roboctl.types import Reference, RobotState, TorqueCommand
+from roboctl.types import JointReference, Reference, RobotState, TorqueCommand
 
 from ..conftest import random_configuration
 from ..test_bad_input import one_line
@@ -287,7 +287,7 @@ def random_ticks(model, rng, ticks: int):
         state = RobotState(
             t=k * H, q=random_configuration(model, rng), v=rng.uniform(-1, 1, model.dof)
         )
-        ref = Reference(
+        ref = JointReference(
             t=k * H,
             q=random_configuration(model, rng),
             v=rng.uniform(-1, 1, model.dof),
@@ -332,7 +332,7 @@ def test_adds_the_row_of_the_current_tick_and_holds_the_last(panda_pd, rng):
 class NeedsForceSensing:
     """A stand-in feedback law that needs a force/torque sensor."""
 
-    requires: ClassVar[Capability] = Capability.MODEL | Capability.FT_SENSOR
+    requires = Capability.MODEL | Capability.FT_SENSOR
     dof = 7
 
     def reset(self, state: RobotState) -> None:
@@ -345,13 +345,14 @@ class NeedsForceSensing:
 
 def test_requirements_are_the_feedback_laws(panda_pd):
     model, feedback = panda_pd
-    assert LearnedFeedforwardController(feedback, np.zeros((1, 7)), H).requires == Capability.MODEL
-    assert LearnedFeedforwardController.requires == Capability.NONE  # the wrapper alone
+    assert LearnedFeedforwardController(feedback, np.zeros((1, 7)), H).requires == (
+        feedback.requires
+    )  # the wrapper alone needs nothing
     wrapped = LearnedFeedforwardController(NeedsForceSensing(), np.zeros((1, 7)), H)
     assert wrapped.requires == Capability.MODEL | Capability.FT_SENSOR
     plant = MujocoPlant(robot_description("panda"))
-    with pytest.raises(RoboctlError, match=r"requires .*FT_SENSOR"):
-        ClosedLoop(plant, wrapped, QuinticTrajectory(model.home, model.home, duration=1.0))
+    with pytest.raises(RoboctlError, match=r"requires FT_SENSOR"):
+        control_loop(plant, wrapped, QuinticTrajectory(model.home, model.home, duration=1.0))
 
 
 def test_wrapper_conforms(panda_pd, rng):

@@ -16,7 +16,7 @@ from roboctl.models.robot_model import Payload
 from roboctl.plants import RigidBodyPlant
 from roboctl.runtime import simulate
 from roboctl.trajectories.setpoint import Setpoint
-from roboctl.types import Reference, RobotState
+from roboctl.types import JointReference, RobotState
 
 from ..conftest import ROBOTS
 from .test_conformance import check_controller
@@ -97,7 +97,7 @@ def equilibrium_gain(robot: str, settings: MPCSettings) -> tuple[np.ndarray, MPC
     zeros = np.zeros(model.dof)
     state = RobotState(0.0, q, zeros)
     controller.reset(state)
-    tau = controller.compute(state, Reference(0.0, q, zeros, zeros)).tau
+    tau = controller.compute(state, JointReference(0.0, q, zeros, zeros)).tau
     # At the equilibrium the optimum is to hold gravity.
     np.testing.assert_allclose(tau, model.gravity(q), atol=1e-9)
     return controller.policy_gain(), controller
@@ -144,7 +144,7 @@ def test_weights_make_the_policy_computed_torque_as_the_knots_shrink():
 def test_each_iteration_lowers_the_cost_and_the_first_solve_converges():
     model = load_robot("panda")
     state = RobotState(0.0, model.home + OFFSET, np.zeros(7))
-    ref = Reference(0.0, model.home, np.zeros(7), np.zeros(7))
+    ref = JointReference(0.0, model.home, np.zeros(7), np.zeros(7))
     costs = []
     for iterations in (1, 2, 4, 8):
         controller = MPCController(model, MPCSettings(first_iterations=iterations),
@@ -170,7 +170,7 @@ def test_settings_and_arguments_are_validated():
     assert MPCSettings(horizon=30.0).horizon == 30  # registry overrides arrive as floats
     with pytest.raises(ValueError, match=r"outlasts the 0\.05 s horizon"):
         MPCController(model, MPCSettings(horizon=5, replan_every=100), control_period=1e-3)
-    with pytest.raises(ValueError, match="control_period must be positive"):
+    with pytest.raises(ValueError, match="control_period must be a positive number"):
         MPCController(model, MPCSettings(), control_period=0.0)
     controller = MPCController(model, MPCSettings(), control_period=1e-3)
     with pytest.raises(DimensionMismatch):

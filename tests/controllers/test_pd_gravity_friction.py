@@ -14,7 +14,7 @@ from roboctl.models import load_robot, robot_description
 from roboctl.plants import MujocoPlant
 from roboctl.runtime import simulate
 from roboctl.trajectories import QuinticTrajectory
-from roboctl.types import Reference, RobotState
+from roboctl.types import JointReference, RobotState
 
 SIGNS = np.array([1.0, -1.0, 1.0, 1.0, -1.0, 1.0, -1.0])
 
@@ -61,12 +61,12 @@ def test_compensation_adds_the_friction_law_at_the_chosen_velocity(velocity):
         model, gains, friction=description.friction, friction_velocity=velocity
     )
     state = RobotState(0.0, model.home, np.full(7, 0.3))
-    ref = Reference(0.0, model.home + 0.01, np.full(7, -0.2), np.zeros(7))
+    ref = JointReference(0.0, model.home + 0.01, np.full(7, -0.2), np.zeros(7))
     v = ref.v if velocity is FrictionVelocity.REFERENCE else state.v
     difference = compensated.compute(state, ref).tau - plain.compute(state, ref).tau
     np.testing.assert_allclose(difference, description.friction.torque(v), rtol=1e-12)
     # The reference variant is zero at a setpoint: pure feedforward, no feedback path.
-    at_rest = Reference(0.0, model.home, np.zeros(7), np.zeros(7))
+    at_rest = JointReference(0.0, model.home, np.zeros(7), np.zeros(7))
     if velocity is FrictionVelocity.REFERENCE:
         np.testing.assert_array_equal(
             compensated.compute(state, at_rest).tau, plain.compute(state, at_rest).tau

@@ -16,7 +16,7 @@ from roboctl.models import load_robot
 from roboctl.plants import RigidBodyPlant
 from roboctl.runtime import simulate
 from roboctl.trajectories import Setpoint
-from roboctl.types import Reference, RobotState
+from roboctl.types import JointReference, RobotState
 
 from ..conftest import ROBOTS
 from .test_conformance import check_controller
@@ -89,7 +89,7 @@ def test_derivative_acts_on_the_measurement_so_a_setpoint_step_does_not_kick():
     state = RobotState(0.0, np.zeros(2), np.zeros(2))
     controller.reset(state)
     # The reference jumps by 0.1 rad with a huge reference velocity: only Kp e responds.
-    ref = Reference(0.0, np.full(2, 0.1), np.full(2, 50.0), np.zeros(2))
+    ref = JointReference(0.0, np.full(2, 0.1), np.full(2, 50.0), np.zeros(2))
     np.testing.assert_allclose(controller.compute(state, ref).tau, 100.0 * 0.1)
     # A measured velocity does damp: −Kd q̇.
     moving = RobotState(1e-3, np.zeros(2), np.array([1.0, -2.0]))
@@ -104,7 +104,7 @@ def test_velocity_filter_is_the_exact_first_order_lag():
     gains = PIDGains(kp=1.0, ki=0.0, kd=kd, derivative_time_constant=tf, tracking_gain=1.0)
     controller = PIDController(model, gains, control_period=dt)
     controller.reset(RobotState(0.0, np.zeros(2), np.zeros(2)))
-    ref = Reference(0.0, np.zeros(2), np.zeros(2), np.zeros(2))
+    ref = JointReference(0.0, np.zeros(2), np.zeros(2), np.zeros(2))
     moving = RobotState(0.0, np.zeros(2), np.ones(2))
     tau = np.array([controller.compute(moving, ref).tau[0] for _ in range(50)])
     k = np.arange(1, 51)
@@ -115,7 +115,7 @@ def test_reset_clears_the_integral_and_the_filter():
     model = load_robot("panda")
     controller = PIDController(model, PIDGains.defaults(model), control_period=1e-3)
     state = RobotState(0.0, model.home, np.full(7, 0.5))
-    ref = Reference(0.0, model.home + 0.01, np.zeros(7), np.zeros(7))
+    ref = JointReference(0.0, model.home + 0.01, np.zeros(7), np.zeros(7))
     controller.reset(state)
     first = controller.compute(state, ref).tau
     for _ in range(20):
@@ -127,7 +127,8 @@ def test_reset_clears_the_integral_and_the_filter():
 
 
 def test_is_model_free():
-    assert PIDController.requires is Capability.NONE
+    # It needs a joint reference, nothing else: no dynamics model, no F/T sensor.
+    assert PIDController.requires is Capability.JOINT_REFERENCE
 
 
 def test_gains_are_validated_with_the_offending_field_named():

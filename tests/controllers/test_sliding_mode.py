@@ -8,6 +8,7 @@ from functools import cache
 import numpy as np
 import pytest
 
+from roboctl.controllers.joint.model_error_bound import model_error_bound
 from roboctl.controllers.joint.sliding_mode import (
     SlidingModeController,
     SlidingModeGains,
@@ -18,7 +19,7 @@ from roboctl.models import Payload, load_robot
 from roboctl.plants import RigidBodyPlant
 from roboctl.runtime import simulate
 from roboctl.trajectories import QuinticTrajectory
-from roboctl.types import Reference, RobotState
+from roboctl.types import JointReference, RobotState
 
 from ..conftest import ROBOTS
 from .test_conformance import check_controller
@@ -134,7 +135,7 @@ def test_sign_of_the_switching_term_pushes_a_lagging_joint_forward():
     controller = SlidingModeController(model, gains(), switching=SwitchingFunction.SIGN)
     state = RobotState(0.0, model.home, np.zeros(7))
     lag = 0.01 * SIGNS
-    ref = Reference(0.0, model.home + lag, np.zeros(7), np.zeros(7))
+    ref = JointReference(0.0, model.home + lag, np.zeros(7), np.zeros(7))
     model_part = model.inverse_dynamics(state.q, state.v, np.zeros(7))
     tau = controller.compute(state, ref).tau
     np.testing.assert_allclose(tau - model_part, K * SIGNS, rtol=1e-12)
@@ -171,6 +172,48 @@ def test_defaults_scale_with_the_robot():
         # Inside the layer the law is a PD on s of K/φ = 100 Mii, whatever the robot.
         np.testing.assert_allclose(g.switching_gain / g.boundary_layer, 100.0 * inertia)
         assert (g.switching_gain > 0).all()
+        # Within the torque limits (a K above them could not be delivered).
+        assert (g.switching_gain < model.limits.torque_max).all()
+
+
+def test_default_switching_gain_is_the_bound_at_its_own_layer():
+    # K = (1 + η) F(envelope widened by the layer K itself sets): a fixed point, so feeding
+    # the returned φ back into the bound gives K again.
+    model = nominal()
+    g = SlidingModeGains.defaults(model)
+    phi, lam = g.boundary_layer, g.bandwidth
+    bound = model_error_bound(model, mass_uncertainty=0.2, speed=1.0 + 2.0 * phi,
+                              acceleration=2.0 + 2.0 * lam * phi)  # fmt: skip
+    np.testing.assert_allclose(g.switching_gain, 1.1 * bound, rtol=1e-8)
+    # A known unmodelled torque is added to the bound before the margin.
+    with_friction = SlidingModeGains.defaults(model, unmodelled_torque=0.5)
+    assert (with_friction.switching_gain > g.switching_gain + 1.1 * 0.5).all()
+
+
+def test_defaults_grow_with_the_declared_uncertainty_and_envelope():
+    model = nominal()
+    base = SlidingModeGains.defaults(model).switching_gain
+    for wider in (
+        {"mass_uncertainty": 0.25},
+        {"reference_speed": 1.5},
+        {"reference_acceleration": model.limits.acceleration_max},
+    ):
+        assert (SlidingModeGains.defaults(model, **wider).switching_gain > base).all(), wider
+
+
+def test_defaults_refuse_an_uncertainty_no_constant_gain_covers():
+    # On the Panda at the default envelope the fixed point exists up to δ ≈ 0.28: beyond it the
+    # layer that K sets lets in more error than K covers.
+    with pytest.raises(InvalidGains, match=r"'mass_uncertainty'.*no finite switching gain"):
+        SlidingModeGains.defaults(nominal(), mass_uncertainty=0.5)
+    with pytest.raises(InvalidGains, match=r"'mass_uncertainty'.*in \(0, 1\)"):
+        SlidingModeGains.defaults(nominal(), mass_uncertainty=1.0)
+    with pytest.raises(InvalidGains, match=r"'reference_speed'.*non-negative"):
+        SlidingModeGains.defaults(nominal(), reference_speed=-1.0)
+    with pytest.raises(InvalidGains, match="'reference_acceleration': has 2 entries for"):
+        SlidingModeGains.defaults(nominal(), reference_acceleration=[1.0, 2.0])
+    with pytest.raises(InvalidGains, match=r"'margin'.*positive"):
+        SlidingModeGains.defaults(nominal(), margin=0.0)
 
 
 def test_gains_are_validated_with_the_offending_field_named():

@@ -14,7 +14,7 @@ import pytest
 import tomllib
 
 import roboctl
-from roboctl.controllers.registry import CONTROLLERS
+from roboctl.experiments.registry import CONTROLLERS
 from roboctl.experiments.scenario import Scenario
 
 from .helpers import DOCS, ROOT, docs_hook, pages

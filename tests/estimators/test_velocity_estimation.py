@@ -14,7 +14,6 @@ from roboctl.estimators import (
     KalmanModel,
     KalmanVelocityEstimator,
 )
-from roboctl.experiments.joint_motion import JointMotionRun
 from roboctl.models import robot_description
 from roboctl.plants import JointSensors, MujocoPlant
 from roboctl.runtime import RunLog, simulate
@@ -29,7 +28,9 @@ def panda_loop(estimator=None) -> RunLog:
     """PD + gravity on MuJoCo with Gaz friction and 2^16-count encoders, default motion."""
     description = robot_description("panda")
     model = description.build_model()
-    reference = QuinticTrajectory(model.home, JointMotionRun().target(model), duration=2.5)
+    # The registry's default move: home ± 0.25 rad, signs alternating joint by joint.
+    target = model.home + 0.25 * np.resize([1.0, -1.0], model.dof)
+    reference = QuinticTrajectory(model.home, target, duration=2.5)
     plant = MujocoPlant(
         description, friction=description.friction, sensors=JointSensors.from_counts(COUNTS)
     )

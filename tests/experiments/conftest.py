@@ -5,18 +5,21 @@ from __future__ import annotations
 from dataclasses import dataclass
 from pathlib import Path
 
-import numpy as np
 import pytest
 
-from roboctl.experiments.joint_motion import JointMotionRun
-from roboctl.experiments.metrics import Metrics, compute_metrics
+from roboctl.experiments.metrics import Metrics, summarize
 from roboctl.experiments.report import write_report
-from roboctl.experiments.task_motion import TaskKind, TaskMotionRun
+from roboctl.experiments.scenario import Scenario, run_scenario
 from roboctl.models import RobotModel, load_robot
 from roboctl.runtime.run_log import RunLog
 
-#: Force target [N] of the press run (TaskMotionRun's default).
+#: Force target [N] of the press run (the scenario's default).
 PRESS_FORCE_N = 10.0
+
+
+def run(**overrides: object) -> RunLog:
+    """The log of the default scenario with ``overrides`` (dotted paths)."""
+    return run_scenario(Scenario().with_overrides(overrides)).log
 
 
 @dataclass(frozen=True)
@@ -34,19 +37,18 @@ def comparison_report(tmp_path_factory: pytest.TempPathFactory) -> WrittenReport
     """Two joint-space runs and one press run on the Panda: every kind of plot appears."""
     model = load_robot("panda")
     runs = {
-        "PD + gravity": JointMotionRun(controller="pd_gravity", duration=1.5).run(),
-        "computed torque": JointMotionRun(controller="computed_torque", duration=1.5).run(),
-        "hybrid press": TaskMotionRun(
-            controller="hybrid", task=TaskKind.PRESS, duration=2.0, force_n=PRESS_FORCE_N
-        ).run()[0],
+        "PD + gravity": run(**{"controller.name": "pd_gravity", "duration": 1.5}),
+        "computed torque": run(**{"controller.name": "computed_torque", "duration": 1.5}),
+        "hybrid press": run(
+            **{
+                "controller.name": "hybrid",
+                "reference.task": "press",
+                "duration": 2.0,
+                "reference.force_n": PRESS_FORCE_N,
+            }
+        ),
     }
-    metrics = {name: compute_metrics(log, model) for name, log in runs.items()}
-    metrics["hybrid press"] = compute_metrics(
-        runs["hybrid press"],
-        model,
-        target_force=PRESS_FORCE_N,
-        surface_normal=np.array([0.0, 0.0, 1.0]),
-    )
+    metrics = {name: summarize(log, model) for name, log in runs.items()}
     out = tmp_path_factory.mktemp("report")
     path = write_report(out, runs, model, title="Panda <comparison>", metrics=metrics)
     return WrittenReport(path=path, runs=runs, metrics=metrics, model=model)

@@ -5,21 +5,23 @@ from __future__ import annotations
 import json
 
 from roboctl.cli import main
-from roboctl.experiments.advise import advise, select_rules
+from roboctl.experiments.advise import select_rules
 from roboctl.experiments.compare import compare
 from roboctl.experiments.scenario import Scenario
 
 
-def test_advise_picks_adaptive_over_computed_torque_for_a_large_unknown_payload():
+def test_adaptive_beats_computed_torque_for_a_large_unknown_payload():
     # A 3 kg load the controller's model does not have, along an exciting trajectory: the
-    # adaptive law learns it; computed torque with the nominal model cannot.
+    # rules nominate adaptive control, and measurement bears out that it learns the load
+    # where computed torque with the nominal model cannot. (Which law is best overall is
+    # measured by `advise` over every law: tests/experiments/test_setup.py.)
     scenario = Scenario().with_overrides(
         {"plant.payload_kg": 3.0, "reference.trajectory": "fourier", "duration": 6.0}
     )
-    advice = advise(scenario)
-    assert "uncertain model" in advice.rules[0].fact
-    assert advice.recommendation == "adaptive"
-    scores = {entry.controller: entry.score for entry in advice.comparison.ranking}
+    assert "uncertain model" in select_rules(scenario)[0].fact
+    assert select_rules(scenario)[0].candidates[0] == "adaptive"
+    comparison = compare(scenario, ["adaptive", "computed_torque"])
+    scores = {entry.controller: entry.score for entry in comparison.ranking}
     assert scores["adaptive"] < 0.7 * scores["computed_torque"]
 
 

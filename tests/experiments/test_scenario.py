@@ -15,6 +15,7 @@ from roboctl.experiments.scenario import (
     load_scenario,
     run_scenario,
 )
+from roboctl.experiments.setup import build_setup
 
 EXAMPLES = sorted((Path(__file__).resolve().parents[2] / "examples" / "scenarios").glob("*.toml"))
 
@@ -33,7 +34,7 @@ def test_round_trip_load_run_save_load_gives_the_same_run(tmp_path):
 
 
 def test_there_is_an_example_scenario_for_every_controller():
-    from roboctl.controllers import CONTROLLERS
+    from roboctl.experiments.registry import CONTROLLERS
 
     assert {path.stem for path in EXAMPLES} >= set(CONTROLLERS)
 
@@ -61,7 +62,7 @@ def test_every_example_scenario_runs(path, request):
     numbers = [v for v in result.metrics.values() if isinstance(v, float)]
     assert numbers
     assert np.isfinite(numbers).all()
-    assert result.log.metadata["controller_name"] == scenario.controller.name
+    assert result.log.metadata["controller_name"] == scenario.law
 
 
 MALFORMED = [
@@ -72,10 +73,6 @@ MALFORMED = [
     ),
     ("duration = 'long'\n", "duration: expected a finite number, got 'long'"),
     ("[plant]\nfriction = 1\n", "plant.friction: expected true or false, got 1"),
-    (
-        "[controller]\nname = 'pid'\n[controller.gains]\nkp = -400\n",
-        "controller.gains.kp: invalid gain 'kp': must be positive",
-    ),
     (
         "[controller]\nname = 'computed_tork'\n",
         "controller.name: unknown controller 'computed_tork'; did you mean 'computed_torque'?",
@@ -94,6 +91,16 @@ def test_malformed_scenarios_name_the_field(tmp_path, text, message):
     lines = str(info.value).splitlines()
     assert len(lines) == 1
     assert message in lines[0]
+
+
+def test_a_gain_the_law_refuses_names_the_field_before_anything_runs(tmp_path):
+    # Gains are checked against the robot's joints when the setup is built (before the run).
+    path = tmp_path / "bad.toml"
+    path.write_text("[controller]\nname = 'pid'\n[controller.gains]\nkp = -400\n")
+    with pytest.raises(ScenarioError) as info:
+        build_setup(load_scenario(path))
+    (line,) = str(info.value).splitlines()
+    assert "controller.gains.kp: invalid gain 'kp': must be positive" in line
 
 
 def test_every_problem_is_reported_on_its_own_line():

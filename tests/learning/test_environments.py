@@ -159,11 +159,27 @@ def test_unknown_payload_lives_on_the_plant_only():
     env = ManipulatorEnv(config)
     q = env.model.home
     # 2 kg at the tool, 1 m from joint 2: M22 grows by m l² = 2 kg·m² on the plant side.
-    plant_model = config.plant.plant_model(env.model)
-    assert plant_model.mass_matrix(q)[1, 1] - env.model.mass_matrix(q)[1, 1] == pytest.approx(
-        2.0, rel=1e-9
+    assert plant_mass_matrix(env.plant, q)[1, 1] - env.model.mass_matrix(q)[1, 1] == (
+        pytest.approx(2.0, rel=1e-9)
     )
     assert env.interface.model is env.model
+
+
+def plant_mass_matrix(plant, q: np.ndarray) -> np.ndarray:
+    """The mass matrix [kg·m²] the plant integrates at ``q``, probed through its steps.
+
+    From rest, one semi-implicit Euler step under ``τ`` gives ``v₁ = Δt M⁻¹(τ − g(q))``,
+    affine in ``τ``: unit torques on each joint give the columns of ``M⁻¹`` up to rounding
+    (~1e-14 relative here), far inside the 1e-9 the caller asks for.
+    """
+    n = q.size
+    plant.reset(q)
+    at_rest = plant.step(np.zeros(n)).v
+    columns = []
+    for j in range(n):
+        plant.reset(q)
+        columns.append((plant.step(np.eye(n)[j]).v - at_rest) / plant.timestep)
+    return np.linalg.inv(np.column_stack(columns))
 
 
 def test_domain_randomization_is_seeded_and_stays_in_its_ranges():

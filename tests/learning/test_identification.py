@@ -12,9 +12,9 @@ import logging
 import numpy as np
 import pytest
 
+from roboctl.controllers.gains import PDGains
 from roboctl.controllers.joint.computed_torque import (
     ComputedTorqueController,
-    ComputedTorqueGains,
 )
 from roboctl.controllers.joint.mpc import MPCController, MPCSettings
 from roboctl.errors import DimensionMismatch
@@ -67,7 +67,7 @@ def excitation_log(nominal, truth, sensors=None, friction=None, duration=10.0):
     """Computed torque (nominal model) tracking a 5-harmonic, 0.2 Hz Fourier excitation."""
     trajectory = FourierTrajectory.random_within_limits(nominal.limits, 5, 0.2, 1, q0=nominal.home)
     plant = RigidBodyPlant(truth, sensors=sensors, friction=friction)
-    controller = ComputedTorqueController(nominal, ComputedTorqueGains.from_natural_frequency(20))
+    controller = ComputedTorqueController(nominal, PDGains.from_natural_frequency(20))
     return simulate(plant, controller, trajectory, duration=duration, control_period=PERIOD)
 
 
@@ -268,7 +268,7 @@ def test_identified_model_removes_the_payload_error_of_ct_and_mpc(nominal, truth
     # so ≈ 1e-3 of the payload's effect: tens of µm), under the issue's 1 mm.
     samples = JointMotionSamples.from_measured_positions(noisy_log, DIFFERENTIATOR, stride=STRIDE)
     identified = identify(nominal, samples, base=base).robot_model(nominal)
-    gains = ComputedTorqueGains.from_natural_frequency(20.0)
+    gains = PDGains.from_natural_frequency(20.0)
     settings = MPCSettings.defaults(nominal)
     rows = {
         "computed torque, true model": ComputedTorqueController(truth, gains),

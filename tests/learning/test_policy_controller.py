@@ -16,7 +16,7 @@ from roboctl.learning import (
     train,
 )
 from roboctl.learning.numpy_actor import NumpyActor
-from roboctl.models import load_robot
+from roboctl.models import load_robot, robot_description
 from roboctl.runtime import simulate
 from roboctl.trajectories import SinusoidTrajectory
 
@@ -40,7 +40,7 @@ def test_policy_controller_runs_in_simulate(trained):
     controller = PolicyController.load(trained)
     model = load_robot("planar2")
     reference = SinusoidTrajectory(model.home, 0.2, 0.5)
-    plant = controller.config.plant.build(model)
+    plant = controller.config.plant.build(robot_description("planar2"), model)
     log = simulate(
         plant, controller, reference, duration=0.5, control_period=controller.control_period
     )
@@ -76,10 +76,10 @@ def test_residual_policy_with_zero_output_is_its_base_controller(rng):
     interface = PolicyInterface(config, model)
     controller = PolicyController(lambda observation: np.zeros(2), interface)
     assert interface.base is not None
-    from roboctl.types import Reference, RobotState
+    from roboctl.types import JointReference, RobotState
 
     state = RobotState(t=0.0, q=model.home + 0.1, v=np.array([0.2, -0.1]))
-    ref = Reference(t=0.0, q=model.home, v=np.zeros(2), a=np.ones(2))
+    ref = JointReference(t=0.0, q=model.home, v=np.zeros(2), a=np.ones(2))
     controller.reset(state)
     np.testing.assert_array_equal(
         controller.compute(state, ref).tau, interface.base.compute(state, ref).tau

@@ -6,9 +6,9 @@ from __future__ import annotations
 import numpy as np
 import pytest
 
+from roboctl.controllers.gains import PDGains
 from roboctl.controllers.joint.computed_torque import (
     ComputedTorqueController,
-    ComputedTorqueGains,
 )
 from roboctl.errors import DimensionMismatch
 from roboctl.learning.identification import JointMotionSamples
@@ -43,7 +43,7 @@ def excitation(nominal, truth, friction, seed=1, duration=10.0):
         nominal.limits, 5, 0.1, seed, q0=nominal.home
     )
     plant = RigidBodyPlant(truth, friction=friction)
-    controller = ComputedTorqueController(nominal, ComputedTorqueGains.from_natural_frequency(20))
+    controller = ComputedTorqueController(nominal, PDGains.from_natural_frequency(20))
     log = simulate(plant, controller, trajectory, duration=duration)
     return JointMotionSamples.from_true_state(log, truth, friction=friction, stride=5)
 

@@ -87,7 +87,7 @@ def test_sim_to_real_comparison_reports_both_policies_on_both_plants(tmp_path):
     )
     for evaluation in comparison[1:]:
         assert np.isfinite(evaluation.rms_joint_error_rad)
-        assert len(evaluation.summaries) == 1
+        assert len(evaluation.metrics) == 1
     assert comparison.real_plant != PlantParameters()
     rows = comparison.rows()
     assert [r[0] for r in rows] == ["trained on nominal plant", "trained with randomisation"]

@@ -9,7 +9,8 @@ import numpy as np
 import pinocchio as pin
 import pytest
 
-from roboctl.controllers import ComputedTorqueController, ComputedTorqueGains
+from roboctl.capability import Capability
+from roboctl.controllers import ComputedTorqueController
 from roboctl.errors import DimensionMismatch
 from roboctl.estimators.finite_difference import FiniteDifferenceEstimator
 from roboctl.models import load_robot
@@ -18,17 +19,15 @@ from roboctl.runtime import simulate
 from roboctl.runtime.executor import (
     ControllerLayer,
     Handover,
-    LayerInputs,
     LayerRole,
     MultiRateExecutor,
     ScheduledLayer,
     TrajectoryLayer,
-    real_time_run,
 )
 from roboctl.runtime.pacing import PacingStrategy, RealTimeOptions
 from roboctl.runtime.timing import TIMING_KEYS
 from roboctl.trajectories import QuinticTrajectory
-from roboctl.types import CartesianReference, Reference, RobotState, SensorReading, TorqueCommand
+from roboctl.types import RobotState, SensorReading, TaskReference, TorqueCommand
 
 
 class StillPlant:
@@ -36,7 +35,7 @@ class StillPlant:
 
     dof = 2
     timestep = 1e-3
-    measures_wrench = False
+    provides = Capability.NONE
 
     def __init__(self) -> None:
         self.steps = 0
@@ -69,9 +68,9 @@ class Recording:
     def reset(self, state: RobotState) -> None:
         self.upstream.clear()
 
-    def update(self, t: float, inputs: LayerInputs):
+    def update(self, t: float, state: RobotState, upstream: object):
         self.calls.append((self.name, t))
-        self.upstream.append((t, inputs.upstream))
+        self.upstream.append((t, upstream))
         if self.on_update is not None:
             self.on_update(t)
         return self.output(t)
@@ -178,10 +177,11 @@ def test_linear_hand_over_interpolates_a_tool_reference_along_se3():
     start = pin.SE3(np.eye(3), np.array([0.3, 0.0, 0.5]))
     end = pin.SE3(pin.exp3(np.array([0.0, 0.0, 0.4])), np.array([0.5, 0.2, 0.5]))
 
-    def reference(t: float) -> Reference:
+    def reference(t: float) -> TaskReference:
         pose = start if t < 0.01 else end  # the motion layer jumps once, at 10 ms
-        task = CartesianReference(t=t, pose=pose, twist=np.full(6, t), acceleration=np.zeros(6))
-        return Reference(t=t, q=np.zeros(2), v=np.zeros(2), a=np.zeros(2), task=task)
+        return TaskReference(
+            t=t, pose=pose, twist=np.full(6, t), acceleration=np.zeros(6), posture=np.zeros(2)
+        )
 
     calls: list[tuple[str, float]] = []
     servo = Recording("servo", calls, output=torque)
@@ -194,9 +194,9 @@ def test_linear_hand_over_interpolates_a_tool_reference_along_se3():
     assert t == pytest.approx(0.015)
     # Half-way: the midpoint of the straight line, half the rotation angle about the same
     # axis (a few roundings of values of order 1).
-    np.testing.assert_allclose(halfway.task.pose.translation, [0.4, 0.1, 0.5], atol=1e-12)
-    np.testing.assert_allclose(pin.log3(halfway.task.pose.rotation), [0, 0, 0.2], atol=1e-12)
-    np.testing.assert_allclose(halfway.task.twist, np.full(6, 0.005), atol=1e-15)
+    np.testing.assert_allclose(halfway.pose.translation, [0.4, 0.1, 0.5], atol=1e-12)
+    np.testing.assert_allclose(pin.log3(halfway.pose.rotation), [0, 0, 0.2], atol=1e-12)
+    np.testing.assert_allclose(halfway.twist, np.full(6, 0.005), atol=1e-15)
     assert log is not None
     np.testing.assert_allclose(log.task_position_ref[15], [0.4, 0.1, 0.5], atol=1e-12)
 
@@ -205,7 +205,7 @@ def test_linear_hand_over_interpolates_a_tool_reference_along_se3():
 def test_executor_equals_simulate_for_one_trajectory_and_one_controller_layer(with_estimator):
     model = load_robot("panda")
     trajectory = QuinticTrajectory(model.home, model.home + 0.2, 0.2)
-    controller = ComputedTorqueController(model, ComputedTorqueGains.defaults(model))
+    controller = ComputedTorqueController(model, ComputedTorqueController.default_gains(model))
     # Encoder quantisation makes the estimator's output differ from the readings.
     plant = RigidBodyPlant(model, sensors=JointSensors.from_counts(2**16))
     estimator = FiniteDifferenceEstimator(1e-3) if with_estimator else None
@@ -387,7 +387,7 @@ def test_bad_schedules_are_refused_at_construction():
     with pytest.raises(ValueError, match="not a whole number of 1000 Hz base ticks"):
         executor.run(0.0105, q0=np.zeros(2))
     panda = load_robot("panda")
-    controller = ComputedTorqueController(panda, ComputedTorqueGains.defaults(panda))
+    controller = ComputedTorqueController(panda, ComputedTorqueController.default_gains(panda))
     wrong = ScheduledLayer(LayerRole.SERVO, ControllerLayer(controller), 1000.0)
     with pytest.raises(DimensionMismatch, match="servo layer joints"):
         MultiRateExecutor(StillPlant(), [wrong])
@@ -409,16 +409,3 @@ def test_linear_hand_over_refuses_outputs_it_cannot_interpolate():
     ]  # fmt: skip
     with pytest.raises(TypeError, match="cannot interpolate str"):
         MultiRateExecutor(StillPlant(), scheduled).run(0.05, q0=np.zeros(2))
-
-
-def test_cli_entry_returns_the_statistics_dictionary():
-    summary = real_time_run("planar2", "pd_gravity", rate_hz=1000.0, duration_s=0.1)
-    for key in TIMING_KEYS:
-        assert key in summary
-    assert set(summary["layers"]) == {"motion", "servo"}
-    assert summary["layers"]["motion"]["rate_hz"] == 500.0
-    assert summary["real_time"] is True
-    assert summary["ticks"] + summary["deadline_misses"] == 100
-    assert math.isfinite(summary["rms_joint_error_rad"])
-    with pytest.raises(ValueError, match="tracks a tool reference"):
-        real_time_run("panda", "hybrid", duration_s=0.1)

@@ -9,8 +9,9 @@ import os
 import numpy as np
 import pytest
 
+from roboctl.capability import Capability
 from roboctl.runtime import pacing
-from roboctl.runtime.executor import LayerInputs, LayerRole, MultiRateExecutor, ScheduledLayer
+from roboctl.runtime.executor import LayerRole, MultiRateExecutor, ScheduledLayer
 from roboctl.runtime.pacing import (
     HYBRID_SPIN_NS,
     Pacer,
@@ -155,7 +156,7 @@ class _Probe:
     def reset(self, state: RobotState) -> None:
         """Nothing to clear."""
 
-    def update(self, t: float, inputs: LayerInputs) -> TorqueCommand:
+    def update(self, t: float, state: RobotState, upstream: object) -> TorqueCommand:
         policy = os.sched_getscheduler(0)
         priority = os.sched_getparam(0).sched_priority
         self.seen.add((policy, priority, frozenset(os.sched_getaffinity(0)), gc.isenabled()))
@@ -164,6 +165,7 @@ class _Probe:
 
 class _Rest:
     dof, timestep = 1, 1e-3
+    provides = Capability.NONE
 
     def reset(self, q, v=None) -> SensorReading:
         return SensorReading(t=0.0, q=np.zeros(1), v=np.zeros(1), tau_applied=np.zeros(1))

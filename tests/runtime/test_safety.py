@@ -10,14 +10,10 @@ from typing import ClassVar
 import numpy as np
 import pytest
 
-from roboctl.controllers import (
-    CONTROLLERS,
-    Capability,
-    PDGains,
-    PDGravityController,
-    build_controller,
-)
+from roboctl.capability import Capability
+from roboctl.controllers import PDGains, PDGravityController
 from roboctl.errors import DimensionMismatch, NonFiniteValue
+from roboctl.experiments.registry import CONTROLLERS, build_controller
 from roboctl.models import load_robot, robot_description
 from roboctl.plants import MujocoPlant
 from roboctl.runtime import simulate
@@ -25,7 +21,7 @@ from roboctl.runtime.safety import SafetyController
 from roboctl.runtime.safety_events import SafetyState, TripSource
 from roboctl.runtime.safety_limits import SafetyLimits
 from roboctl.trajectories import QuinticTrajectory
-from roboctl.types import Reference, RobotState, TorqueCommand
+from roboctl.types import JointReference, Reference, RobotState, TorqueCommand
 
 from ..controllers.test_conformance import check_controller
 
@@ -72,14 +68,14 @@ def setup(panda):
     limits = SafetyLimits.from_model(panda, hold_ticks=20, stale_sensor_ticks=3)
     guarded = SafetyController(inner, panda, limits)
     state = RobotState(t=0.0, q=panda.home.copy(), v=np.zeros(panda.dof))
-    ref = Reference(t=0.0, q=panda.home.copy(), v=np.zeros(7), a=np.zeros(7))
+    ref = JointReference(t=0.0, q=panda.home.copy(), v=np.zeros(7), a=np.zeros(7))
     guarded.reset(state)
     return panda, inner, guarded, state, ref
 
 
 def at(state: RobotState, k: int, **changes) -> RobotState:
     """``state`` at tick ``k`` (1 ms apart), with fields replaced."""
-    return dataclasses.replace(state, t=k * 1e-3, **changes)
+    return state._replace(t=k * 1e-3, **changes)
 
 
 def hold_torque(guarded: SafetyController, q: np.ndarray, v: np.ndarray) -> np.ndarray:
@@ -110,7 +106,7 @@ def test_non_finite_input_or_command_trips_to_a_finite_hold(setup, where, bad):
     elif where == "v":
         s = at(state, 2, v=poisoned)
     else:
-        r = dataclasses.replace(ref, a=poisoned)
+        r = ref._replace(a=poisoned)
     tau = guarded.compute(s, r).tau
     assert_single_trip(guarded, TripSource.NON_FINITE)
     assert np.isfinite(tau).all()
@@ -161,13 +157,13 @@ def test_force_torque_spike_trips_for_a_force_controller(panda):
     guarded = SafetyController(inner, panda, SafetyLimits.from_model(panda, force_max=50.0))
     assert guarded.requires == Capability.MODEL | Capability.FT_SENSOR
     state = RobotState(t=0.0, q=panda.home, v=np.zeros(7), wrench=np.zeros(6))
-    ref = Reference(t=0.0, q=panda.home, v=np.zeros(7), a=np.zeros(7))
+    ref = JointReference(t=0.0, q=panda.home, v=np.zeros(7), a=np.zeros(7))
     guarded.reset(state)
     calm = np.array([30.0, 0, 0, 0, 0, 1.0])  # 30 N: inside the 50 N bound
-    guarded.compute(dataclasses.replace(state, t=1e-3, wrench=calm), ref)
+    guarded.compute(state._replace(t=1e-3, wrench=calm), ref)
     assert guarded.mode is SafetyState.ARMED
     spike = np.array([0.0, 0.0, -2000.0, 0.0, 0.0, 0.0])
-    tau = guarded.compute(dataclasses.replace(state, t=2e-3, wrench=spike), ref).tau
+    tau = guarded.compute(state._replace(t=2e-3, wrench=spike), ref).tau
     assert_single_trip(guarded, TripSource.WRENCH_LIMIT)
     assert "2000 N" in guarded.trips[0].reason
     assert np.isfinite(tau).all()
@@ -234,7 +230,7 @@ def test_overrun_is_counted_and_trips_after_consecutive_overruns(panda):
     limits = SafetyLimits.from_model(panda, compute_deadline=1e-3, overrun_ticks=3)
     guarded = SafetyController(inner, panda, limits, clock=lambda: now[0])
     state = RobotState(t=0.0, q=panda.home, v=np.zeros(7))
-    ref = Reference(t=0.0, q=panda.home, v=np.zeros(7), a=np.zeros(7))
+    ref = JointReference(t=0.0, q=panda.home, v=np.zeros(7), a=np.zeros(7))
     guarded.reset(state)
     schedule = [0.0, 5e-3, 0.0, 5e-3, 5e-3, 0.0]  # single overruns: counted, no trip
     for k, sleep in enumerate(schedule, start=1):
@@ -279,7 +275,7 @@ def test_inside_the_margin_a_wall_pushes_back_without_tripping(panda, side):
     state = RobotState(t=0.0, q=q, v=np.zeros(7))
     guarded.reset(state)
     inner.tau = np.zeros(7)
-    tau = guarded.compute(at(state, 1), Reference(t=0, q=q, v=np.zeros(7), a=np.zeros(7))).tau
+    tau = guarded.compute(at(state, 1), JointReference(t=0, q=q, v=np.zeros(7), a=np.zeros(7))).tau
     assert guarded.mode is SafetyState.ARMED
     # k = torque_max / margin: half-way in, the wall asks for half the joint's torque.
     assert tau[0] == pytest.approx(-side * 0.5 * limits.torque_max[0])
@@ -300,7 +296,7 @@ def test_reset_rejects_bad_states(setup):
     with pytest.raises(DimensionMismatch):
         guarded.reset(RobotState(t=0.0, q=np.zeros(6), v=np.zeros(6)))
     with pytest.raises(NonFiniteValue):
-        guarded.reset(dataclasses.replace(state, v=np.full(7, np.nan)))
+        guarded.reset(state._replace(v=np.full(7, np.nan)))
 
 
 def test_mismatched_parts_are_rejected(panda):
@@ -354,15 +350,21 @@ class NaNReadingPlant:
         return self.plant.time
 
     @property
-    def measures_wrench(self):
-        return self.plant.measures_wrench
+    def provides(self):
+        return self.plant.provides
+
+    def tool_wrench(self):
+        return self.plant.tool_wrench()
+
+    def ground_truth(self):
+        return self.plant.ground_truth()
 
     def step(self, tau, substeps=1):
         self.taus.append(np.array(tau))
         reading = self.plant.step(tau, substeps)  # raises NonFiniteValue on a NaN torque
         self.ticks += 1
         if self.ticks == self.bad_tick:
-            return dataclasses.replace(reading, q=np.full(self.dof, np.nan))
+            return reading._replace(q=np.full(self.dof, np.nan))
         return reading
 
 
@@ -403,9 +405,13 @@ def test_unguarded_run_is_unchanged_when_nothing_binds(panda):
 @pytest.mark.parametrize("name", sorted(set(CONTROLLERS) - {"policy"}))
 def test_wrapped_registered_controller_conforms(name, rng):
     model = load_robot("panda")
-    check_controller(SafetyController(build_controller(name, model), model), model, rng)
+    guarded = SafetyController(build_controller(name, model).controller, model)
+    check_controller(guarded, model, rng, task_space=CONTROLLERS[name].task_space)
+    assert guarded.trips == ()  # the law itself was checked, not the safe hold
 
 
 def test_wrapped_controller_conforms_on_an_unlimited_robot(rng):
     model = load_robot("planar2")
-    check_controller(SafetyController(build_controller("pd_gravity", model), model), model, rng)
+    guarded = SafetyController(build_controller("pd_gravity", model).controller, model)
+    check_controller(guarded, model, rng)
+    assert guarded.trips == ()

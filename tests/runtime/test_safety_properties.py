@@ -13,14 +13,14 @@ from roboctl.models import load_robot
 from roboctl.runtime.safety import SafetyController
 from roboctl.runtime.safety_events import SafetyState
 from roboctl.runtime.safety_limits import SafetyLimits
-from roboctl.types import Reference, RobotState
+from roboctl.types import JointReference, RobotState
 
 from .test_safety import Scripted
 
 PANDA = load_robot("panda")
 TAU_MAX = PANDA.limits.torque_max
 STATE = RobotState(t=0.0, q=PANDA.home, v=np.zeros(7))
-REF = Reference(t=0.0, q=PANDA.home, v=np.zeros(7), a=np.zeros(7))
+REF = JointReference(t=0.0, q=PANDA.home, v=np.zeros(7), a=np.zeros(7))
 #: Rounding of ``last ± rate·dt`` [N·m]: a few ulps of torques below 100 N·m.
 ROUNDING = 1e-12
 
@@ -43,7 +43,7 @@ def unit_torques(low: float, high: float):
 def test_a_command_inside_the_limits_passes_unchanged(fraction):
     inner, safety = guarded(rate_limited=False)
     inner.tau = fraction * TAU_MAX
-    out = safety.compute(dataclasses.replace(STATE, t=1e-3), REF).tau
+    out = safety.compute(STATE._replace(t=1e-3), REF).tau
     np.testing.assert_array_equal(out, inner.tau)
 
 
@@ -51,7 +51,7 @@ def test_a_command_inside_the_limits_passes_unchanged(fraction):
 def test_a_command_outside_the_limits_comes_out_inside(fraction):
     inner, safety = guarded(rate_limited=False)
     inner.tau = fraction * TAU_MAX
-    out = safety.compute(dataclasses.replace(STATE, t=1e-3), REF).tau
+    out = safety.compute(STATE._replace(t=1e-3), REF).tau
     assert np.all(np.abs(out) <= TAU_MAX)  # exact: the output is one of the bounds
     inside = np.abs(inner.tau) <= TAU_MAX
     np.testing.assert_array_equal(out[inside], inner.tau[inside])
@@ -72,7 +72,7 @@ def test_the_torque_rate_never_exceeds_its_limit(sequence):
     previous = np.minimum(np.maximum(PANDA.gravity(PANDA.home), -TAU_MAX), TAU_MAX)
     for k, fraction in enumerate(sequence, start=1):
         inner.tau = fraction * TAU_MAX
-        out = safety.compute(dataclasses.replace(STATE, t=k * 1e-3), REF).tau
+        out = safety.compute(STATE._replace(t=k * 1e-3), REF).tau
         assert np.isfinite(out).all()
         assert np.all(np.abs(out) <= TAU_MAX)
         assert np.all(np.abs(out - previous) <= step + ROUNDING)

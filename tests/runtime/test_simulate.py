@@ -70,11 +70,11 @@ def test_loading_something_that_is_not_a_run_log_fails_clearly(tmp_path):
 
 def test_mismatched_components_are_refused_before_running():
     plant, controller, _ = panda_loop()
-    with pytest.raises(DimensionMismatch, match="trajectory joints"):
+    with pytest.raises(DimensionMismatch, match="motion layer joints"):
         simulate(plant, controller, Setpoint(np.zeros(6)), duration=0.1)
     ur5 = load_robot("ur5")
     other = PDGravityController(ur5, PDGains.critically_damped(ur5))
-    with pytest.raises(DimensionMismatch, match="controller joints"):
+    with pytest.raises(DimensionMismatch, match="servo layer joints"):
         simulate(plant, other, Setpoint(np.zeros(7)), duration=0.1)
 
 
@@ -98,7 +98,7 @@ def test_non_finite_command_never_reaches_the_plant():
 
 
 def test_controller_series_are_logged_and_saved(tmp_path):
-    # The adaptive law logs its parameter estimate, one row per tick, through logged_series().
+    # The adaptive law logs its parameter estimate, one row per tick, through diagnostics().
     from roboctl.controllers import AdaptedParameters, AdaptiveController, AdaptiveGains
 
     description = robot_description("panda")

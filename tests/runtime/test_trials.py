@@ -6,11 +6,12 @@ import numpy as np
 import pytest
 
 from roboctl.controllers import PDGains, PDGravityController
+from roboctl.controllers.joint.ilc import LearnedFeedforwardController
 from roboctl.controllers.joint.ilc_update import IterativeLearningUpdate, LearningLaw
 from roboctl.models import robot_description
 from roboctl.plants import MujocoPlant
-from roboctl.runtime import simulate
-from roboctl.runtime.trials import run_trials
+from roboctl.runtime import control_loop, simulate
+from roboctl.runtime.trials import TrialResult, run_trials
 from roboctl.trajectories import QuinticTrajectory
 
 from ..test_bad_input import one_line
@@ -31,11 +32,21 @@ def setup():
     return model, gains, feedback, motion, plant
 
 
+def learn(plant, feedback, motion, update, *, q0=None, **options) -> TrialResult:
+    """run_trials on the engine whose servo layer is ``feedback`` plus a learned table,
+    starting every trial at ``q0`` (the motion's start by default)."""
+    period = 1e-3
+    learner = LearnedFeedforwardController(feedback, np.zeros((1, feedback.dof)), period)
+    engine = control_loop(plant, learner, motion, control_period=period)
+    start = motion.sample(0.0).q if q0 is None else q0
+    return run_trials(engine, learner, update, q0=start, **options)
+
+
 @pytest.fixture(scope="module", params=list(LearningLaw), ids=lambda law: law.name)
 def learned(request):
     model, gains, feedback, motion, plant = setup()
     update = IterativeLearningUpdate.matched_to_pd(gains, law=request.param)
-    result = run_trials(plant, feedback, motion, update, trials=10, duration=DURATION)
+    result = learn(plant, feedback, motion, update, trials=10, duration=DURATION)
     return model, feedback, motion, update, result
 
 
@@ -87,7 +98,7 @@ def test_without_advance_or_q_filter_learning_stops_converging():
     update = IterativeLearningUpdate(
         law=LearningLaw.P, gamma_p=gains.kp, advance_ticks=0, cutoff_hz=None
     )
-    result = run_trials(plant, feedback, motion, update, trials=10, duration=DURATION)
+    result = learn(plant, feedback, motion, update, trials=10, duration=DURATION)
     errors = np.array(result.rms_joint_error_rad)
     best = int(np.argmin(errors))
     assert 0 < best < 9
@@ -98,9 +109,9 @@ def test_warm_start_and_start_pose():
     model, gains, feedback, motion, plant = setup()
     update = IterativeLearningUpdate.matched_to_pd(gains)
     q0 = model.home + 0.05
-    first = run_trials(plant, feedback, motion, update, trials=1, duration=0.2, q0=q0)
+    first = learn(plant, feedback, motion, update, trials=1, duration=0.2, q0=q0)
     np.testing.assert_array_equal(first.logs[0].q[0], q0)
-    again = run_trials(
+    again = learn(
         plant,
         feedback,
         motion,
@@ -118,7 +129,7 @@ def test_trials_must_be_a_positive_integer(trials):
     _, gains, feedback, motion, plant = setup()
     update = IterativeLearningUpdate.matched_to_pd(gains)
     with pytest.raises(ValueError, match="trials must be a positive integer") as info:
-        run_trials(plant, feedback, motion, update, trials=trials, duration=0.1)
+        learn(plant, feedback, motion, update, trials=trials, duration=0.1)
     one_line(info.value)
 
 
@@ -126,15 +137,15 @@ def test_bad_feedforward_and_duration_are_rejected():
     _, gains, feedback, motion, plant = setup()
     update = IterativeLearningUpdate.matched_to_pd(gains)
     with pytest.raises(ValueError, match=r"shape \(99, 7\), expected \(100, 7\)") as info:
-        run_trials(
+        learn(
             plant, feedback, motion, update, trials=2, duration=0.1, feedforward=np.zeros((99, 7))
         )
     one_line(info.value)
     with pytest.raises(ValueError, match=r"feedforward row has shape \(6,\)") as info:
-        run_trials(
+        learn(
             plant, feedback, motion, update, trials=2, duration=0.1, feedforward=np.zeros((100, 6))
         )
     one_line(info.value)
-    with pytest.raises(ValueError, match="at least one control period") as info:
-        run_trials(plant, feedback, motion, update, trials=2, duration=1e-4)
+    with pytest.raises(ValueError, match="not a whole number of 1000 Hz base ticks") as info:
+        learn(plant, feedback, motion, update, trials=2, duration=1e-4)
     one_line(info.value)

@@ -10,11 +10,10 @@ import time
 import numpy as np
 import pytest
 
-from roboctl.controllers import ComputedTorqueController, ComputedTorqueGains
-from roboctl.errors import NonFiniteValue
+from roboctl.controllers import ComputedTorqueController
+from roboctl.errors import CommunicationFault, NonFiniteValue
 from roboctl.models import load_robot
 from roboctl.runtime.remote_run import run_over_link
-from roboctl.runtime.robot_interface import CommunicationFault
 from roboctl.runtime.robot_server_process import RobotServerProcess
 from roboctl.runtime.safety import SafetyController
 from roboctl.runtime.safety_events import SafetyState, TripSource
@@ -33,7 +32,7 @@ def guarded_computed_torque(limits: SafetyLimits | None = None) -> SafetyControl
     # for a few ticks does not trip it.
     if limits is None:
         limits = SafetyLimits.from_model(PANDA, stale_sensor_ticks=20)
-    inner = ComputedTorqueController(PANDA, ComputedTorqueGains.defaults(PANDA))
+    inner = ComputedTorqueController(PANDA, ComputedTorqueController.default_gains(PANDA))
     return SafetyController(inner, PANDA, limits)
 
 
@@ -46,7 +45,7 @@ class ActionAt:
 
     def __init__(self, inner, t, action):
         self.inner, self.t, self.action, self.done = inner, t, action, False
-        self.dof, self.duration = inner.dof, inner.duration
+        self.dof, self.duration, self.provides = inner.dof, inner.duration, inner.provides
 
     def sample(self, t):
         if t >= self.t and not self.done:
@@ -60,9 +59,7 @@ def test_ten_percent_packet_loss_both_ways_keeps_running(robot_server):
     with UdpRobotLink(
         robot_server.address, loss_probability=0.1, server_loss_probability=0.1, seed=7
     ) as link:
-        result, completed = run_over_link(
-            link, controller, motion(), duration=0.5, period=link.timestep
-        )
+        result, completed = run_over_link(link, controller, motion(), duration=0.5)
         stats = link.statistics
         server = link.close()
     assert completed
@@ -74,7 +71,13 @@ def test_ten_percent_packet_loss_both_ways_keeps_running(robot_server):
     assert 20 <= stats.commands_dropped <= 90
     assert server is not None
     assert 20 <= server.states_dropped <= 120
-    assert stats.states_lost >= server.states_dropped  # every dropped state is missed
+    # Every dropped state is missed — of those the client's session covered: the server's
+    # counters run on until close(), so the states it sent (or dropped) after the last one the
+    # client took (sequence number received + lost − 1; the server numbered ticks + 1 states,
+    # the RESET answer included) are outside the client's count.
+    after_last = server.ticks + 1 - (stats.states_received + stats.states_lost)
+    assert after_last >= 0
+    assert stats.states_lost >= server.states_dropped - after_last
     assert server.commands_missed >= stats.commands_dropped  # each lost one was held over
     assert server.safe_state == 0
     # The arm still tracks: held commands and extrapolated states cost little at 10%.
@@ -87,9 +90,8 @@ def test_killed_server_is_a_communication_fault_and_a_safe_state():
         controller = guarded_computed_torque()
         with UdpRobotLink(server.address, max_missed_states=10) as link:
             result, completed = run_over_link(
-                link, controller, ActionAt(motion(), 0.1, server.kill), duration=0.5,
-                period=link.timestep,
-            )  # fmt: skip
+                link, controller, ActionAt(motion(), 0.1, server.kill), duration=0.5
+            )
             stats = link.statistics
             with pytest.raises(CommunicationFault):  # and stays faulted
                 link.step(np.zeros(7))
@@ -136,9 +138,7 @@ def test_an_overrun_tick_is_counted_by_the_link_and_the_watchdog(robot_server):
 
     controller.inner.compute = compute_with_one_overrun
     with UdpRobotLink(robot_server.address) as link:
-        _result, completed = run_over_link(
-            link, controller, motion(0.2), duration=0.2, period=link.timestep
-        )
+        _result, completed = run_over_link(link, controller, motion(0.2), duration=0.2)
         stats = link.statistics
         server = link.close()
     assert completed

@@ -1,4 +1,5 @@
-"""Control laws behind one protocol; string names live only in the registry."""
+"""Control laws behind one protocol; their string names live only in
+``roboctl.experiments.registry``."""
 
 from roboctl.controllers.controller import Capability, Controller
 from roboctl.controllers.gains import PDGains
@@ -11,7 +12,6 @@ from roboctl.controllers.joint.adaptive import (
 )
 from roboctl.controllers.joint.computed_torque import (
     ComputedTorqueController,
-    ComputedTorqueGains,
 )
 from roboctl.controllers.joint.hinf import HInfinityController, HInfinityDesign, HInfinitySynthesis
 from roboctl.controllers.joint.pd_gravity import FrictionVelocity, PDGravityController
@@ -21,17 +21,14 @@ from roboctl.controllers.joint.sliding_mode import (
     SlidingModeGains,
     SwitchingFunction,
 )
-from roboctl.controllers.registry import CONTROLLERS, build_controller, controller_entry
 
 __all__ = [
-    "CONTROLLERS",
     "AdaptedParameters",
     "AdaptiveController",
     "AdaptiveGains",
     "AntiWindup",
     "Capability",
     "ComputedTorqueController",
-    "ComputedTorqueGains",
     "Controller",
     "FrictionVelocity",
     "HInfinityController",
@@ -45,7 +42,5 @@ __all__ = [
     "SlidingModeController",
     "SlidingModeGains",
     "SwitchingFunction",
-    "build_controller",
-    "controller_entry",
     "slotine_li_regressor",
 ]

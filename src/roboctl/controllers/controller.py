@@ -1,21 +1,21 @@
-"""The Controller protocol and the capabilities a controller may require."""
+"""The Controller protocol and the optional interfaces a controller may declare (a design
+period, per-tick diagnostics); the capabilities it may require are in ``roboctl.capability``."""
 
 from __future__ import annotations
 
-import enum
-from typing import ClassVar, Protocol, runtime_checkable
+from collections.abc import Mapping
+from typing import Protocol, runtime_checkable
 
-from roboctl.types import Reference, RobotState, TorqueCommand
+from roboctl.capability import Capability, describe_missing
+from roboctl.types import FloatArray, Reference, RobotState, TorqueCommand
 
-
-class Capability(enum.Flag):
-    """What a controller needs from the setup, checked before its first step."""
-
-    NONE = 0
-    MODEL = enum.auto()
-    """A rigid-body model of the robot."""
-    FT_SENSOR = enum.auto()
-    """A measured or estimated external wrench in ``RobotState.wrench``."""
+__all__ = [
+    "Capability",
+    "Controller",
+    "PeriodBound",
+    "ReportsDiagnostics",
+    "describe_missing",
+]
 
 
 @runtime_checkable
@@ -24,10 +24,14 @@ class Controller(Protocol):
 
     A controller owns its model and its internal memory (integrators, estimates), nothing
     else: it never touches the plant. ``reset`` clears the memory and must be idempotent;
-    ``compute`` is called once per control tick.
+    ``compute`` is called once per control tick. ``requires`` is per instance: a wrapper or a
+    composition computes its own from what it wraps.
     """
 
-    requires: ClassVar[Capability]
+    @property
+    def requires(self) -> Capability:
+        """What this controller needs from the setup (checked before its first tick)."""
+        ...
 
     @property
     def dof(self) -> int:
@@ -40,4 +44,26 @@ class Controller(Protocol):
 
     def compute(self, state: RobotState, ref: Reference) -> TorqueCommand:
         """Joint torques [N·m] for this tick."""
+        ...
+
+
+@runtime_checkable
+class PeriodBound(Protocol):
+    """A controller designed for one control period (a discretised integrator, a synthesis
+    at a sampling time, a policy trained at a rate): it must run at exactly that period."""
+
+    @property
+    def control_period(self) -> float:
+        """The period [s] the law was designed for."""
+        ...
+
+
+@runtime_checkable
+class ReportsDiagnostics(Protocol):
+    """A controller with per-tick internal series worth logging (parameter estimates, the
+    sliding variable, ...): one row per ``compute`` call since the last ``reset``."""
+
+    def diagnostics(self) -> Mapping[str, FloatArray]:
+        """Internal series by name, each of shape (ticks, ...), in the law's own units (e.g.
+        parameter estimates [kg, kg·m, kg·m²], a sliding variable [rad/s])."""
         ...

@@ -1,7 +1,8 @@
-"""Gain sets shared by joint-space laws."""
+"""Gain sets shared by joint-space laws, and the checks every gain set uses."""
 
 from __future__ import annotations
 
+import math
 from dataclasses import dataclass
 
 import numpy as np
@@ -11,8 +12,88 @@ from roboctl.errors import InvalidGains
 from roboctl.models.robot_model import RobotModel
 from roboctl.types import FloatArray
 
+_PD_FIELDS = ("kp", "kd")
+
+
+@dataclass(frozen=True, kw_only=True)
+class PDGains:
+    """Diagonal proportional and derivative gains (a scalar is used for every joint).
+
+    The units are the law's: torque units for a law that applies them directly
+    (:class:`~roboctl.controllers.joint.pd_gravity.PDGravityController`: build them with
+    :meth:`critically_damped`), acceleration units for a law that multiplies them by
+    ``M(q)`` (:class:`~roboctl.controllers.joint.computed_torque.ComputedTorqueController`:
+    build them with :meth:`from_natural_frequency`).
+
+    Attributes:
+        kp: ``Kp`` per joint, positive: [N·m/rad] as torques, [1/s²] as accelerations.
+        kd: ``Kd`` per joint, non-negative: [N·m·s/rad] as torques, [1/s] as accelerations.
+    """
+
+    kp: FloatArray
+    kd: FloatArray
+
+    def __post_init__(self) -> None:
+        kp = _gain_vector("kp", self.kp, allow_zero=False)
+        kd = _gain_vector("kd", self.kd, allow_zero=True)
+        _matching_sizes({"kp": kp, "kd": kd})
+        object.__setattr__(self, "kp", kp)
+        object.__setattr__(self, "kd", kd)
+
+    def for_dof(self, dof: int) -> PDGains:
+        """The gains broadcast to ``dof`` joints; InvalidGains if they do not fit."""
+        return PDGains(**_broadcast_fields(self, _PD_FIELDS, dof))
+
+    @classmethod
+    def critically_damped(
+        cls,
+        model: RobotModel,
+        *,
+        natural_frequency: float = 20.0,
+        damping_ratio: float = 1.0,
+        q: ArrayLike | None = None,
+    ) -> PDGains:
+        """Torque-unit gains that give each joint, taken alone, the second-order response
+        ``ë + 2ζω ė + ω² e = 0``: ``Kp = ω² Mii`` [N·m/rad], ``Kd = 2 ζ ω Mii``
+        [N·m·s/rad] with ``Mii`` the diagonal of the mass matrix at ``q`` (default: the
+        model's home pose).
+
+        Args:
+            model: The robot model.
+            natural_frequency: ``ω`` [rad/s], positive.
+            damping_ratio: ``ζ``, non-negative (1 is critical damping).
+            q: Configuration [rad] whose inertia sets the scale.
+        """
+        omega = _positive_number("natural_frequency", natural_frequency)
+        zeta = _positive_number("damping_ratio", damping_ratio, allow_zero=True)
+        inertia = _inertia_diagonal(model, q)
+        return cls(kp=omega**2 * inertia, kd=2.0 * zeta * omega * inertia)
+
+    @classmethod
+    def from_natural_frequency(
+        cls, natural_frequency: float, damping_ratio: float = 1.0
+    ) -> PDGains:
+        """Acceleration-unit gains ``Kp = ω²`` [1/s²], ``Kd = 2ζω`` [1/s], one scalar for
+        every joint: under computed torque on an exact model each joint's error obeys
+        ``ë + 2ζω ė + ω² e = 0``.
+
+        Args:
+            natural_frequency: ``ω`` [rad/s], positive.
+            damping_ratio: ``ζ``, non-negative (1 is critical damping).
+        """
+        omega = _positive_number("natural_frequency", natural_frequency)
+        zeta = _positive_number("damping_ratio", damping_ratio, allow_zero=True)
+        return cls(kp=np.array([omega**2]), kd=np.array([2.0 * zeta * omega]))
+
+
+# ------------------------------------------------------------------ helpers for gain sets
+# Shared by every gain set, here and next to the laws (pid.py, sliding_mode.py, adaptive.py,
+# hinf.py, ...): they all validate, broadcast and scale the same way.
+
 
 def _gain_vector(field: str, value: ArrayLike, *, allow_zero: bool) -> FloatArray:
+    """``value`` as a 1-D float vector, or InvalidGains unless it is finite and positive
+    (or non-negative with ``allow_zero``)."""
     array = np.atleast_1d(np.asarray(value, dtype=float))
     if array.ndim != 1 or array.size == 0:
         raise InvalidGains(field, f"must be a scalar or a 1-D array, got shape {array.shape}")
@@ -24,71 +105,6 @@ def _gain_vector(field: str, value: ArrayLike, *, allow_zero: bool) -> FloatArra
     return array
 
 
-@dataclass(frozen=True, kw_only=True)
-class PDGains:
-    """Diagonal proportional and derivative gains.
-
-    Attributes:
-        kp: Stiffness per joint [N·m/rad], positive (a scalar is used for every joint).
-        kd: Damping per joint [N·m·s/rad], non-negative.
-    """
-
-    kp: FloatArray
-    kd: FloatArray
-
-    def __post_init__(self) -> None:
-        kp = _gain_vector("kp", self.kp, allow_zero=False)
-        kd = _gain_vector("kd", self.kd, allow_zero=True)
-        if kp.size != kd.size and 1 not in (kp.size, kd.size):
-            raise InvalidGains("kd", f"has {kd.size} entries but kp has {kp.size}")
-        object.__setattr__(self, "kp", kp)
-        object.__setattr__(self, "kd", kd)
-
-    def for_dof(self, dof: int) -> PDGains:
-        """The gains broadcast to ``dof`` joints; InvalidGains if they do not fit."""
-        for name in ("kp", "kd"):
-            size = getattr(self, name).size
-            if size not in (1, dof):
-                raise InvalidGains(name, f"has {size} entries for a robot with {dof} joints")
-        return PDGains(
-            kp=np.broadcast_to(self.kp, dof).copy(), kd=np.broadcast_to(self.kd, dof).copy()
-        )
-
-    @classmethod
-    def critically_damped(
-        cls,
-        model: RobotModel,
-        *,
-        natural_frequency: float = 20.0,
-        damping_ratio: float = 1.0,
-        q: ArrayLike | None = None,
-    ) -> PDGains:
-        """Gains that give each joint, taken alone, the second-order response
-        ``ë + 2ζω ė + ω² e = 0``: ``Kp = ω² Mii``, ``Kd = 2 ζ ω Mii`` with ``Mii`` the diagonal
-        of the mass matrix at ``q`` (default: the model's home pose).
-
-        Args:
-            model: The robot model.
-            natural_frequency: ``ω`` [rad/s].
-            damping_ratio: ``ζ`` (1 is critical damping).
-            q: Configuration [rad] whose inertia sets the scale.
-        """
-        if not (np.isfinite(natural_frequency) and natural_frequency > 0):
-            raise InvalidGains("natural_frequency", f"must be positive, got {natural_frequency}")
-        if not (np.isfinite(damping_ratio) and damping_ratio >= 0):
-            raise InvalidGains("damping_ratio", f"must be non-negative, got {damping_ratio}")
-        inertia = np.diag(model.mass_matrix(model.home if q is None else q))
-        return cls(
-            kp=natural_frequency**2 * inertia,
-            kd=2.0 * damping_ratio * natural_frequency * inertia,
-        )
-
-
-# ------------------------------------------------------------------ helpers for gain sets
-# Shared by the gain dataclasses that live next to their laws (pid.py, computed_torque.py,
-# sliding_mode.py): every gain set validates, broadcasts and scales the same way.
-
-
 def _matching_sizes(vectors: dict[str, FloatArray]) -> None:
     """InvalidGains unless every vector has one entry or the same number ``n`` of entries."""
     sizes = {name: vector.size for name, vector in vectors.items() if vector.size != 1}
@@ -98,28 +114,43 @@ def _matching_sizes(vectors: dict[str, FloatArray]) -> None:
         raise InvalidGains(name, f"has {size} entries but {first[0]} has {first[1]}")
 
 
+def _broadcast(field: str, vector: FloatArray, dof: int) -> FloatArray:
+    """``vector`` (1 or ``dof`` entries) repeated to ``dof`` joints, or InvalidGains."""
+    if vector.size not in (1, dof):
+        raise InvalidGains(field, f"has {vector.size} entries for a robot with {dof} joints")
+    return np.broadcast_to(vector, dof).copy()
+
+
 def _broadcast_fields(gains: object, names: tuple[str, ...], dof: int) -> dict[str, FloatArray]:
     """The vector fields ``names`` of ``gains`` repeated to ``dof`` joints, ready to rebuild
     the gain set; InvalidGains naming the first field whose length is neither 1 nor ``dof``."""
-    result: dict[str, FloatArray] = {}
-    for name in names:
-        value: FloatArray = getattr(gains, name)
-        if value.size not in (1, dof):
-            raise InvalidGains(name, f"has {value.size} entries for a robot with {dof} joints")
-        result[name] = np.broadcast_to(value, dof).copy()
-    return result
+    return {name: _broadcast(name, getattr(gains, name), dof) for name in names}
 
 
-def _positive_number(field: str, value: float, *, allow_zero: bool = False) -> float:
-    """``value`` as a float, or InvalidGains unless it is finite and positive (or zero)."""
+def _bounded_number(
+    field: str, value: float, *, above: float, below: float = math.inf, inclusive: bool = False
+) -> float:
+    """``value`` as a float, or InvalidGains unless it is finite and ``above < value <
+    below`` (``above ≤ value`` with ``inclusive``)."""
     try:
         number = float(value)
     except (TypeError, ValueError):
         raise InvalidGains(field, f"must be a number, got {value!r}") from None
-    if not (np.isfinite(number) and (number > 0 or (allow_zero and number == 0))):
-        sign = "non-negative" if allow_zero else "positive"
-        raise InvalidGains(field, f"must be a finite {sign} number, got {value}")
+    low_ok = number >= above if inclusive else number > above
+    if not (math.isfinite(number) and low_ok and number < below):
+        if above == 0 and below == math.inf:
+            wanted = "a finite non-negative number" if inclusive else "a finite positive number"
+        elif below == math.inf:
+            wanted = f"finite and {'≥' if inclusive else '>'} {above:g}"
+        else:
+            wanted = f"finite and in {'[' if inclusive else '('}{above:g}, {below:g})"
+        raise InvalidGains(field, f"must be {wanted}, got {value!r}")
     return number
+
+
+def _positive_number(field: str, value: float, *, allow_zero: bool = False) -> float:
+    """``value`` as a float, or InvalidGains unless it is finite and positive (or zero)."""
+    return _bounded_number(field, value, above=0.0, inclusive=allow_zero)
 
 
 def _inertia_diagonal(model: RobotModel, q: ArrayLike | None = None) -> FloatArray:

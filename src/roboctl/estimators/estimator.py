@@ -4,6 +4,7 @@ from __future__ import annotations
 
 from typing import Protocol, runtime_checkable
 
+from roboctl.capability import Capability
 from roboctl.types import RobotState, SensorReading
 
 
@@ -13,7 +14,15 @@ class Estimator(Protocol):
 
     ``reset`` starts it from a first reading (the robot at rest or moving) and returns the
     first estimate; ``update`` folds in one more reading. Estimators never see ground truth.
+    What an estimator does not estimate it passes through unchanged: a velocity filter hands
+    on ``reading.wrench`` (a plant's F/T sensor) as ``RobotState.wrench``.
     """
+
+    @property
+    def provides(self) -> Capability:
+        """What the estimator adds to what the plant's sensors provide: ``FT_SENSOR`` when it
+        estimates ``RobotState.wrench`` itself (a momentum observer), else ``NONE``."""
+        ...
 
     def reset(self, reading: SensorReading) -> RobotState:
         """Start from ``reading`` and return the first estimate."""

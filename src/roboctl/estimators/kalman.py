@@ -8,6 +8,7 @@ import math
 import numpy as np
 import scipy.linalg
 
+from roboctl.capability import Capability
 from roboctl.types import FloatArray, RobotState, SensorReading
 
 
@@ -27,6 +28,7 @@ class KalmanVelocityEstimator:
     steady-state gain (from the discrete algebraic Riccati equation) serves all joints and an
     update is two small matrix products, vectorised over joints. The steady-state filter
     equals the time-varying one once its covariance has converged (a few tens of samples).
+    The F/T reading, if any, passes through unchanged.
 
     Args:
         control_period: Time between readings Δt [s].
@@ -40,6 +42,8 @@ class KalmanVelocityEstimator:
             encoder of quantum Δ with noise σ, ``sqrt(Δ²/12 + σ²)`` (see
             :meth:`measurement_noise_for_encoder`); the default is a 2^16-count encoder.
     """
+
+    provides: Capability = Capability.NONE
 
     def __init__(
         self,
@@ -78,7 +82,9 @@ class KalmanVelocityEstimator:
         """Start at the measured positions, at rest."""
         self._x = np.zeros((self.model.value, reading.q.size))
         self._x[0] = reading.q
-        return RobotState(t=reading.t, q=reading.q, v=np.zeros(reading.q.size))
+        return RobotState(
+            t=reading.t, q=reading.q, v=np.zeros(reading.q.size), wrench=reading.wrench
+        )
 
     def update(self, reading: SensorReading) -> RobotState:
         """Predict one period ahead, correct with the new encoder reading."""
@@ -89,7 +95,7 @@ class KalmanVelocityEstimator:
         self._x = x
         # The filtered position is smoother than the encoder's, but the controller keeps the
         # measured one: position quantisation is small; velocity noise is what hurts.
-        return RobotState(t=reading.t, q=reading.q, v=x[1].copy())
+        return RobotState(t=reading.t, q=reading.q, v=x[1].copy(), wrench=reading.wrench)
 
 
 def _discrete_model(

@@ -6,7 +6,7 @@ import numpy as np
 import pinocchio as pin
 from scipy.linalg.lapack import dposv
 
-from roboctl._validation import ArrayLike, broadcast_vector
+from roboctl._validation import ArrayLike, broadcast_vector, positive_period
 from roboctl.models.friction import JointFriction
 from roboctl.models.robot_model import RobotModel
 from roboctl.types import FloatArray, RobotState
@@ -45,8 +45,7 @@ class MomentumObserver:
         self.gain = broadcast_vector("gain", gain, model.dof)
         if (self.gain <= 0).any():
             raise ValueError(f"observer gain must be positive [1/s], got {self.gain.tolist()}")
-        if not (np.isfinite(control_period) and control_period > 0):
-            raise ValueError(f"control_period must be positive [s], got {control_period}")
+        control_period = positive_period(control_period)
         if (self.gain * control_period >= 1).any():
             raise ValueError(
                 f"observer gain × control period must stay below 1 for a stable discrete "

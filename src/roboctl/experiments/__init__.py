@@ -1,4 +1,5 @@
-"""Experiments: scenarios, metrics, comparison and strategy selection, reports.
+"""Experiments: scenarios, the one Setup builder and the registry of names, metrics,
+comparison and strategy selection, reports, sweeps.
 
 ``write_report`` is imported on first use: it pulls in matplotlib, which most runs never need.
 """
@@ -9,12 +10,11 @@ from roboctl.experiments.advise import Advice, advise
 from roboctl.experiments.compare import Comparison, compare
 from roboctl.experiments.metrics import (
     Metrics,
-    RunSummary,
-    TaskSummary,
+    RunKind,
     ToolTracking,
-    compute_metrics,
+    ranking_metric,
+    run_kind,
     summarize,
-    task_summary,
     tool_tracking,
 )
 from roboctl.experiments.scenario import (
@@ -24,6 +24,7 @@ from roboctl.experiments.scenario import (
     load_scenario,
     run_scenario,
 )
+from roboctl.experiments.setup import Setup, SetupResult, build_plant, build_setup
 from roboctl.experiments.sweep import Sweep, load_sweep
 from roboctl.experiments.sweep_backends import SweepBackend
 from roboctl.experiments.sweep_record import RunRecord
@@ -34,26 +35,29 @@ __all__ = [
     "Advice",
     "Comparison",
     "Metrics",
+    "RunKind",
     "RunRecord",
-    "RunSummary",
     "Scenario",
     "ScenarioError",
     "ScenarioResult",
+    "Setup",
+    "SetupResult",
     "Sweep",
     "SweepBackend",
     "SweepResult",
     "SweepSummary",
-    "TaskSummary",
     "ToolTracking",
     "advise",
+    "build_plant",
+    "build_setup",
     "compare",
-    "compute_metrics",
     "load_scenario",
     "load_sweep",
+    "ranking_metric",
+    "run_kind",
     "run_scenario",
     "run_sweep",
     "summarize",
-    "task_summary",
     "tool_tracking",
     "write_report",
 ]

@@ -1,25 +1,32 @@
 """Control-strategy selection: from what is known about a setup to a measured recommendation.
 
-The rules (the textbook's strategy-selection logic):
+The rules (the textbook's strategy-selection logic) say what theory expects to work:
 
 * interaction with the environment (a contact task) → impedance or hybrid force/position;
 * free-space tool motion → operational space or Cartesian impedance;
-* no usable model → model-free laws (PID, iterative learning);
+* no usable model → model-free laws (PID) — iterative learning control here runs on
+  PD + gravity, so it needs the model too;
 * an uncertain model (unknown payload, mass error) → adaptive control;
-* unmodelled disturbances → robust control (sliding mode, H∞);
+* unmodelled disturbances → robust control (sliding mode, H∞); at the tool of a task-space
+  run, compliance (impedance, admittance);
 * a known model → computed torque.
 
-The rules only nominate candidates; every candidate then runs on the scenario and the
-recommendation is the one that measured best (``roboctl.experiments.compare``).
+The rules only explain; the recommendation is measured: every registered law that applies to
+the scenario runs on it (:func:`~roboctl.experiments.compare.compare`'s setups) and the best by
+the task's own metric is recommended. Each law that does not apply is listed with the reason.
 """
 
 from __future__ import annotations
 
 from typing import Any, NamedTuple
 
-from roboctl.experiments.compare import Comparison, compare
-from roboctl.experiments.scenario import ModelKnowledge, Scenario
-from roboctl.experiments.task_motion import TaskKind
+from roboctl.capability import Capability
+from roboctl.errors import RoboctlError
+from roboctl.experiments.compare import Comparison, rank, run_setups, scenario_kind, variant
+from roboctl.experiments.metrics import ranking_metric
+from roboctl.experiments.registry import CONTROLLERS
+from roboctl.experiments.scenario import ModelKnowledge, Scenario, ScenarioError, TaskKind
+from roboctl.experiments.setup import Setup, build_setup
 
 
 class Rule(NamedTuple):
@@ -34,27 +41,42 @@ class Rule(NamedTuple):
     candidates: tuple[str, ...]
 
 
+class Skipped(NamedTuple):
+    """A registered law that was not measured.
+
+    Attributes:
+        controller: Registry name.
+        reason: Why, in one line.
+    """
+
+    controller: str
+    reason: str
+
+
 class Advice(NamedTuple):
     """The outcome of ``roboctl advise``.
 
     Attributes:
         rules: The rules that fired, in order.
-        comparison: The candidates' measured ranking.
+        comparison: Every applicable law, measured and ranked by the task's metric.
+        skipped: The laws that do not apply, each with its reason.
     """
 
     rules: tuple[Rule, ...]
     comparison: Comparison
+    skipped: tuple[Skipped, ...] = ()
 
     @property
     def recommendation(self) -> str:
-        """The best-measured candidate."""
+        """The best-measured law."""
         return self.comparison.best.controller
 
     def to_dict(self) -> dict[str, Any]:
-        """JSON-ready: rules, ranked evidence and the recommendation."""
+        """JSON-ready: rules, ranked evidence, skipped laws and the recommendation."""
         return {
             "rules": [{"fact": r.fact, "candidates": list(r.candidates)} for r in self.rules],
             **self.comparison.to_dict(),
+            "skipped": [{"controller": s.controller, "reason": s.reason} for s in self.skipped],
             "recommendation": self.recommendation,
         }
 
@@ -72,14 +94,22 @@ def model_knowledge(scenario: Scenario) -> ModelKnowledge:
 def select_rules(scenario: Scenario) -> tuple[Rule, ...]:
     """The rules that fire for ``scenario`` (see the module docstring)."""
     task = scenario.reference.task
-    if task is TaskKind.PRESS:
-        return (Rule("the task involves contact", ("hybrid", "impedance", "cartesian_impedance")),)
+    disturbed = scenario.facts.disturbances
     if isinstance(task, TaskKind):
-        return (Rule("a free-space tool motion", ("osc", "cartesian_impedance")),)
+        if task is TaskKind.PRESS:
+            rules = [
+                Rule("the task involves contact", ("hybrid", "impedance", "cartesian_impedance"))
+            ]
+        else:
+            rules = [Rule("a free-space tool motion", ("osc", "cartesian_impedance"))]
+        if disturbed:
+            # Compliance bounds the force a disturbance produces instead of fighting it.
+            rules.append(Rule("unmodelled disturbances at the tool", ("impedance", "admittance")))
+        return tuple(rules)
     rules = []
     knowledge = model_knowledge(scenario)
     if knowledge is ModelKnowledge.NONE:
-        rules.append(Rule("no usable model", ("pid", "ilc")))
+        rules.append(Rule("no usable model", ("pid",)))
     elif knowledge is ModelKnowledge.UNCERTAIN:
         payload, scale = scenario.plant.payload_kg, scenario.plant.mass_scale
         rules.append(
@@ -90,15 +120,50 @@ def select_rules(scenario: Scenario) -> tuple[Rule, ...]:
         )
     else:
         rules.append(Rule("a known model", ("computed_torque", "pd_gravity")))
-    if scenario.facts.disturbances:
+    if disturbed:
         rules.append(Rule("unmodelled disturbances", ("sliding_mode", "hinf")))
     return tuple(rules)
 
 
+def applicable_setups(scenario: Scenario) -> tuple[list[tuple[str, Setup]], list[Skipped]]:
+    """A setup for every registered law that applies to ``scenario``, and the others with
+    the reason each does not."""
+    setups: list[tuple[str, Setup]] = []
+    skipped: list[Skipped] = []
+    no_model = model_knowledge(scenario) is ModelKnowledge.NONE
+    for name, entry in CONTROLLERS.items():
+        if entry.needs_artifact and not (name == scenario.law and scenario.controller.policy):
+            skipped.append(Skipped(name, "needs a trained policy (--policy DIR)"))
+            continue
+        try:
+            setup = build_setup(variant(scenario, name))
+        except ScenarioError as e:
+            skipped.append(Skipped(name, "; ".join(e.problems)))
+            continue
+        except RoboctlError as e:
+            skipped.append(Skipped(name, str(e).splitlines()[0]))
+            continue
+        if no_model and setup.controller.requires & Capability.MODEL:
+            skipped.append(Skipped(name, "needs a rigid-body model (facts.model = 'none')"))
+            continue
+        setups.append((name, setup))
+    return setups, skipped
+
+
 def advise(scenario: Scenario) -> Advice:
-    """Nominate candidates by rule, run them all on ``scenario``, recommend the best."""
-    rules = select_rules(scenario)
-    candidates = list(dict.fromkeys(name for rule in rules for name in rule.candidates))
-    if "ilc" in candidates and scenario.controller.trials < 2:
-        scenario = scenario.with_overrides({"controller.trials": 10})
-    return Advice(rules, compare(scenario, candidates))
+    """Measure every law that applies to ``scenario`` and recommend the best, with the rules
+    that explain the choice and the laws left out.
+
+    Raises:
+        ScenarioError: If no registered law applies.
+    """
+    setups, skipped = applicable_setups(scenario)
+    if not setups:
+        raise ScenarioError(
+            ["no registered law applies to this scenario: " + "; ".join(
+                f"{s.controller}: {s.reason}" for s in skipped
+            )]
+        )  # fmt: skip
+    metric = ranking_metric(scenario_kind(scenario))
+    comparison = Comparison(scenario, metric, tuple(rank(run_setups(setups, metric))))
+    return Advice(select_rules(scenario), comparison, tuple(skipped))

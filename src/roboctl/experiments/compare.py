@@ -6,8 +6,11 @@ import math
 from collections.abc import Sequence
 from typing import Any, NamedTuple
 
-from roboctl.experiments.scenario import Scenario, ScenarioError, run_scenario
-from roboctl.experiments.task_motion import TaskKind
+from roboctl.errors import RoboctlError
+from roboctl.experiments.metrics import RunKind, ranking_metric, summarize
+from roboctl.experiments.registry import CONTROLLERS
+from roboctl.experiments.scenario import Scenario, ScenarioError, TaskKind
+from roboctl.experiments.setup import Setup, build_setup
 from roboctl.runtime.run_log import RunLog
 
 
@@ -16,15 +19,25 @@ class Entry(NamedTuple):
 
     Attributes:
         controller: Registry name.
-        metrics: Its flat metrics.
-        log: Its run log.
+        metrics: Its flat metrics (the one vocabulary).
+        log: Its run log (the last trial's, for a law that learns over trials).
         score: The ranking metric's value (lower is better).
+        trials: Trials the law ran (1 unless it learns over trials: then the score is the
+            last trial's, after ``trials − 1`` rehearsals of the same motion).
+        gains: The gains it used, as scenario values.
     """
 
     controller: str
     metrics: dict[str, Any]
     log: RunLog
     score: float
+    trials: int = 1
+    gains: dict[str, Any] = {}  # noqa: RUF012 (NamedTuple default, never mutated)
+
+    @property
+    def label(self) -> str:
+        """The name as rankings show it: a law that rehearsed says so."""
+        return self.controller if self.trials == 1 else f"{self.controller} (trial {self.trials})"
 
 
 class Comparison(NamedTuple):
@@ -46,66 +59,79 @@ class Comparison(NamedTuple):
         return self.ranking[0]
 
     def to_dict(self) -> dict[str, Any]:
-        """JSON-ready summary: the metric and, per law in rank order, its metrics."""
+        """JSON-ready summary: the metric and, per law in rank order, its metrics (a law that
+        learns over trials carries ``learning_trials``)."""
         return {
             "metric": self.metric,
-            "ranking": [{"controller": e.controller, **e.metrics} for e in self.ranking],
+            "ranking": [
+                {"controller": e.controller, "trials": e.trials, **e.metrics} for e in self.ranking
+            ],
         }
 
 
-def ranking_metric(scenario: Scenario) -> str:
-    """What "better" means for this scenario: force error for contact tasks, Cartesian error
-    for free-space tasks, joint error for joint motion."""
+def scenario_kind(scenario: Scenario) -> RunKind:
+    """What kind of run the scenario is: joint motion, free-space tool motion, or contact."""
     task = scenario.reference.task
     if task is TaskKind.PRESS:
-        return "rms_force_error_n"
+        return RunKind.CONTACT
     if isinstance(task, TaskKind):
-        return "rms_cartesian_error_mm"
-    return "rms_joint_error_rad"
+        return RunKind.FREE_SPACE
+    return RunKind.JOINT
 
 
-#: Learning trials a comparison gives iterative learning control when the scenario sets none.
-LEARNING_TRIALS = 5
-
-
-def _law_settings(scenario: Scenario, name: str) -> dict[str, Any]:
-    """The overrides that put law ``name`` on ``scenario``: learning laws get their trials
-    (the comparison then reports the last trial), the others a single run."""
-    if name != "ilc":
-        return {"controller.name": name, "controller.trials": 1}
-    trials = scenario.controller.trials if scenario.controller.trials > 1 else LEARNING_TRIALS
-    return {"controller.name": name, "controller.trials": trials}
-
-
-def _without_gains(scenario: Scenario) -> Scenario:
+def variant(scenario: Scenario, name: str) -> Scenario:
+    """``scenario`` with law ``name``: the scenario's gains apply to its own law only (every
+    other law runs with its defaults), and a law that learns over trials gets its trials."""
     data = scenario.to_dict()
-    data["controller"]["gains"] = {}
+    own = name == scenario.law
+    controller = data["controller"]
+    controller["name"] = name
+    if not own:
+        controller["gains"] = {}
+        controller["policy"] = ""
+    entry = CONTROLLERS[name]
+    trials = scenario.controller.trials if scenario.controller.trials > 1 else entry.default_trials
+    controller["trials"] = trials if entry.learns else 1
     return Scenario.from_dict(data)
 
 
 def compare(scenario: Scenario, controllers: Sequence[str]) -> Comparison:
-    """Run each of ``controllers`` on ``scenario`` (same plant, reference, seed) and rank.
+    """Run each of ``controllers`` on ``scenario`` (same plant, reference, seed) and rank
+    them by the run kind's metric (:func:`~roboctl.experiments.metrics.ranking_metric`).
 
-    Gains in the scenario apply to its own controller only; every other law runs with its
-    defaults.
+    Every law's setup is built before any runs, so a law that does not fit fails at once.
 
     Raises:
-        ScenarioError: If a law does not fit the scenario (e.g. a joint law on a task).
+        ScenarioError: Listing every law that does not fit the scenario, one per line.
     """
     if not controllers:
         raise ScenarioError(["compare needs at least one controller name"])
-    own = scenario.controller.name
-    variants = [
-        scenario.with_overrides(_law_settings(scenario, name))
-        if name == own
-        else _without_gains(scenario).with_overrides(_law_settings(scenario, name))
-        for name in controllers
-    ]
-    metric = ranking_metric(scenario)
+    setups: list[tuple[str, Setup]] = []
+    problems: list[str] = []
+    for name in controllers:
+        try:
+            setups.append((name, build_setup(variant(scenario, name))))
+        except ScenarioError as e:
+            problems += [f"{name}: {p}" for p in e.problems]
+        except RoboctlError as e:
+            problems.append(f"{name}: {e}")
+    if problems:
+        raise ScenarioError(problems)
+    metric = ranking_metric(scenario_kind(scenario))
+    return Comparison(scenario, metric, tuple(rank(run_setups(setups, metric))))
+
+
+def run_setups(setups: Sequence[tuple[str, Setup]], metric: str) -> list[Entry]:
+    """Run each setup and score it by ``metric`` (a missing metric scores ``inf``)."""
     entries = []
-    for name, variant in zip(controllers, variants, strict=True):
-        result = run_scenario(variant)
-        score = float(result.metrics.get(metric, math.inf))  # type: ignore[arg-type]
-        entries.append(Entry(name, dict(result.metrics), result.log, score))
-    ranking = tuple(sorted(entries, key=lambda e: (math.isnan(e.score), e.score)))
-    return Comparison(scenario, metric, ranking)
+    for name, setup in setups:
+        result = setup.run()
+        metrics = summarize(result.log, setup.model).to_dict()
+        score = float(metrics.get(metric, math.inf))
+        entries.append(Entry(name, metrics, result.log, score, setup.trials, setup.gain_values()))
+    return entries
+
+
+def rank(entries: Sequence[Entry]) -> list[Entry]:
+    """Best first (lowest score; NaN last)."""
+    return sorted(entries, key=lambda e: (math.isnan(e.score), e.score))

@@ -6,12 +6,11 @@ from collections.abc import Mapping
 from pathlib import Path
 from typing import NamedTuple
 
-import numpy as np
-
-from roboctl.controllers.registry import CONTROLLERS
+from roboctl.experiments.advise import applicable_setups
 from roboctl.experiments.compare import Comparison, compare
+from roboctl.experiments.metrics import Metrics, summarize
+from roboctl.experiments.registry import CONTROLLERS
 from roboctl.experiments.scenario import Scenario
-from roboctl.experiments.task_motion import TaskKind
 from roboctl.models.builtin import load_robot
 from roboctl.runtime.run_log import RunLog
 
@@ -29,8 +28,6 @@ PRESS_SETUP = {"duration": 5.0, "reference.task": "press", "sensors.ft_noise_n":
 #: Laws that cannot press on a surface (they hold a pose without a force target) are left out
 #: of the press comparison; the rest of the task-space laws run both tasks.
 FREE_SPACE_ONLY = ("osc",)
-#: Laws that need something trained first (a policy file) sit the demo out.
-NEEDS_ARTIFACTS = ("policy",)
 
 
 class DemoResult(NamedTuple):
@@ -48,59 +45,51 @@ class DemoResult(NamedTuple):
 
 
 def run_demo(out_dir: str | Path = "roboctl-demo") -> DemoResult:
-    """Compare every registered law on the default Panda setups and write the report."""
-    from roboctl.experiments.metrics import compute_metrics
+    """Compare every registered law on the default Panda setups and write the reports: one
+    per comparison (with the run logs) and a combined page that links them."""
     from roboctl.experiments.report import write_report
 
-    joint_laws = [
-        name
-        for name, entry in CONTROLLERS.items()
-        if not entry.task_space and name not in NEEDS_ARTIFACTS
-    ]
+    joint_laws = [name for name, entry in CONTROLLERS.items() if not entry.task_space]
+    joint_laws = [name for name in joint_laws if not CONTROLLERS[name].needs_artifact]
     task_laws = [name for name, entry in CONTROLLERS.items() if entry.task_space]
     press_laws = [name for name in task_laws if name not in FREE_SPACE_ONLY]
     base = Scenario()
-    joint = base.with_overrides(JOINT_SETUP)
-    free = base.with_overrides({**LINE_SETUP, "controller.name": task_laws[0]})
-    press = base.with_overrides({**PRESS_SETUP, "controller.name": press_laws[0]})
+    free = base.with_overrides(LINE_SETUP)
+    # Laws that regulate a contact force (they need the table's normal and a force target)
+    # sit the free-space task out; the rest of the task-space laws run both tasks.
+    free_laws = [name for name, _ in applicable_setups(free)[0] if name in task_laws]
     comparisons = {
-        "joint": compare(joint, joint_laws),
-        "free space": compare(free, task_laws),
-        "contact": compare(press, press_laws),
+        "joint": compare(base.with_overrides(JOINT_SETUP), joint_laws),
+        "free space": compare(free, free_laws),
+        "contact": compare(base.with_overrides(PRESS_SETUP), press_laws),
     }
     model = load_robot(base.robot)
     runs: dict[str, RunLog] = {}
-    metrics = {}
+    metrics: dict[str, Metrics] = {}
     group_reports = {}
     for group, comparison in comparisons.items():
-        contact = group == "contact"
-        group_runs, group_metrics = {}, {}
-        for entry in comparison.ranking:
-            group_runs[entry.controller] = entry.log
-            group_metrics[entry.controller] = compute_metrics(
-                entry.log,
-                model,
-                target_force=press.reference.force_n if contact else None,
-                surface_normal=np.array([0.0, 0.0, 1.0]) if contact else None,
-            )
+        group_runs = {entry.label: entry.log for entry in comparison.ranking}
+        group_metrics = {name: summarize(log, model) for name, log in group_runs.items()}
         # One report per comparison, ranked by what matters there (joint error, tool error,
-        # force error), and one combined report of every run.
+        # force error), with the logs; the combined page ranks each kind apart and links
+        # the logs already written rather than writing them again.
+        folder = Path(out_dir) / group.replace(" ", "_")
         group_reports[group] = write_report(
-            Path(out_dir) / group.replace(" ", "_"),
+            folder,
             group_runs,
             model,
             title=f"roboctl demo, {group}: every law that fits, on the Panda",
             metrics=group_metrics,
         )
-        for name in group_runs:
-            runs[f"{name} ({group})"] = group_runs[name]
+        for name, log in group_runs.items():
+            runs[f"{name} ({group})"] = log
             metrics[f"{name} ({group})"] = group_metrics[name]
     report = write_report(
-        out_dir, runs, model, title="roboctl demo: every law on the Panda", metrics=metrics
+        out_dir,
+        runs,
+        model,
+        title="roboctl demo: every law on the Panda",
+        metrics=metrics,
+        save_logs=False,
     )
     return DemoResult(comparisons, report, group_reports)
-
-
-def is_contact(scenario: Scenario) -> bool:
-    """Whether the scenario's task touches a surface."""
-    return scenario.reference.task is TaskKind.PRESS

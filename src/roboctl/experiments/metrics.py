@@ -1,28 +1,32 @@
 """Standard metrics of a closed-loop run: tracking, settling, force, effort, limits, timing.
 
-Three entry points:
+One entry point, one vocabulary: :func:`summarize` reads every applicable metric of one
+:class:`~roboctl.runtime.run_log.RunLog` into a :class:`Metrics` (units in the field names;
+``to_dict()`` for JSON, sweeps and reports; :data:`METRIC_LABELS` for tables). Everything
+comes from the log itself — the force target and the contact normal are the task reference's
+own ``task_wrench_ref`` / ``task_normal`` series — so the CLI, the comparison, the sweep and
+the report can never disagree about a run.
 
-* :func:`compute_metrics` — every metric of one :class:`~roboctl.runtime.run_log.RunLog` as a
-  :class:`Metrics` (units in the field names; ``to_dict()`` for JSON and reports);
-* :func:`summarize` — the CLI's headline :class:`RunSummary`;
-* :func:`task_summary` — the CLI's task-space :class:`TaskSummary`.
-
-:func:`tool_tracking` gives the tool pose and its error at every tick, shared by the
-Cartesian metrics and the report's plots.
+:func:`run_kind` says whether a run is a joint, free-space or contact run,
+:func:`ranking_metric` what "better" means for each kind, and :func:`ranked_name` how a
+ranking names a run (disclosing an iterative-learning run's rehearsals). :func:`tool_tracking`
+gives the tool pose and its error at every tick, shared by the tool metrics and the report's
+plots.
 
 Conventions (all on the *true* state the log records, never the measured one):
 
 * Integrals (ITAE, energy) use the trapezoidal rule over the logged tick times ``t``; ITAE
   weights the error by the time since the first tick.
 * Joint-error metrics describe joint-space runs; a task-space run's joint reference is only the
-  null-space posture, so there they are not applicable (``None``), and the Cartesian ones are.
+  null-space posture, so there they are not applicable (``None``), and the tool ones are.
 """
 
 from __future__ import annotations
 
+import enum
 import math
-from dataclasses import asdict, dataclass
-from typing import NamedTuple
+from dataclasses import dataclass, fields
+from typing import Any, NamedTuple
 
 import numpy as np
 
@@ -49,14 +53,52 @@ CONTACT_THRESHOLD_N = 0.5
 FORCE_SETTLE_TIME_S = 0.5
 
 
+class RunKind(enum.Enum):
+    """What a run tracked, which decides the metric it is judged by."""
+
+    JOINT = "joint"
+    FREE_SPACE = "free space"
+    CONTACT = "contact"
+
+
+_RANKING_METRICS = {
+    RunKind.JOINT: "rms_joint_error_rad",
+    RunKind.FREE_SPACE: "rms_tool_position_error_mm",
+    RunKind.CONTACT: "rms_force_error_n",
+}
+
+
+def run_kind(log: RunLog) -> RunKind:
+    """``CONTACT`` if the task reference carried a contact target, else ``FREE_SPACE`` if the
+    run tracked a tool reference, else ``JOINT``."""
+    if log.has_contact_target:
+        return RunKind.CONTACT
+    return RunKind.FREE_SPACE if log.has_task else RunKind.JOINT
+
+
+def ranking_metric(kind: RunKind) -> str:
+    """The :class:`Metrics` field runs of ``kind`` are ranked by (lower is better): RMS joint
+    error, RMS tool position error, or RMS force error."""
+    return _RANKING_METRICS[kind]
+
+
+def ranked_name(name: str, metrics: Metrics) -> str:
+    """``name`` as a ranking shows it: an iterative-learning run carries its trial number
+    (``"ilc (trial 10)"``), so that rehearsing the motion is disclosed beside its score."""
+    if metrics.learning_trials is None:
+        return name
+    return f"{name} (trial {metrics.learning_trials})"
+
+
 @dataclass(frozen=True, slots=True, kw_only=True)
 class Metrics:
     """Every metric of one run; ``None`` where a metric does not apply to it.
 
     Attributes:
         rms_joint_error_rad: RMS of ``q_ref − q`` over all joints and ticks [rad]
-            (joint-space runs).
+            (joint-space runs only, as every joint metric).
         max_joint_error_rad: Largest ``|q_ref − q|`` of any joint at any tick [rad].
+        final_joint_error_rad: Largest ``|q_ref − q|`` of any joint at the last tick [rad].
         itae_joint_error_rad_s2: ``∫ (t − t₀) ‖q_ref − q‖₂ dt`` [rad·s²].
         settling_time_s: Time from the moment the reference becomes constant until every
             moving joint stays within ±2 % of its step (the move from ``q`` at the first tick
@@ -66,18 +108,26 @@ class Metrics:
         overshoot_percent: Largest excursion past the final reference in the direction of the
             step, while the reference holds, relative to the step, over moving joints [%]
             (0 when none).
-        rms_position_error_mm: RMS tool position error ``‖p_ref − p‖`` [mm] (task-space runs,
-            with a model); with a surface normal, only the error along the surface counts.
-        max_position_error_mm: Largest tool position error [mm], same convention.
-        itae_position_error_mm_s2: ``∫ (t − t₀) ‖p_ref − p‖ dt`` [mm·s²].
-        rms_orientation_error_deg: RMS of the angle of ``R_ref Rᵀ`` [deg].
-        max_orientation_error_deg: Largest such angle [deg].
-        itae_orientation_error_deg_s2: ``∫ (t − t₀) angle dt`` [deg·s²].
-        rms_force_error_n: RMS of ``f·n − target`` [N] (true tool force ``f``, unit surface
-            normal ``n``), from 0.5 s after the first contact (``f·n > 0.5 N``) on, or over the
-            whole run if that window is empty (no contact: the error is the whole target).
-        max_force_error_n: Largest ``|f·n − target|`` [N] over the same window.
-        max_normal_force_n: Largest normal force ``f·n`` [N] over the run (given a normal).
+        rms_tool_position_error_mm: RMS tool position error ``‖p_ref − p‖`` [mm] (task-space
+            runs, given a model, as every tool metric); at ticks with a contact normal only
+            the error across the normal (in the surface plane) counts: the normal direction is
+            force-controlled.
+        max_tool_position_error_mm: Largest tool position error [mm], same convention.
+        final_tool_position_error_mm: Tool position error at the last tick [mm].
+        itae_tool_position_error_mm_s2: ``∫ (t − t₀) ‖p_ref − p‖ dt`` [mm·s²].
+        rms_tool_orientation_error_deg: RMS of the angle of ``R_ref Rᵀ`` [deg].
+        max_tool_orientation_error_deg: Largest such angle [deg].
+        itae_tool_orientation_error_deg_s2: ``∫ (t − t₀) angle dt`` [deg·s²].
+        rms_force_error_n: RMS of ``f·n − f_ref`` [N] (contact runs), with the true tool force
+            ``f``, the log's unit contact normal ``n`` and the per-tick target normal force
+            ``f_ref = task_wrench_ref[:3]·n``, over the ticks that have a target from 0.5 s
+            after the first contact (``f·n > 0.5 N``) on; over every tick with a target if
+            that window is empty (never in contact: the error is the whole target).
+        max_force_error_n: Largest ``|f·n − f_ref|`` [N] over the same window.
+        max_normal_force_n: Largest normal force ``f·n`` [N] over the ticks with a normal.
+        target_force_n: Target normal force ``f_ref`` at the last tick that has one [N].
+        rms_velocity_estimate_error_rad_s: RMS of the velocity the controller used minus the
+            true velocity [rad/s], when an estimator was in the loop.
         rms_torque_nm: RMS of the applied torque over all joints and ticks [N·m].
         max_abs_torque_nm: Largest applied ``|τ|`` [N·m].
         max_torque_rate_nm_s: Largest ``|Δτ|/Δt`` of the commanded torque, any joint [N·m/s].
@@ -87,29 +137,44 @@ class Metrics:
         mechanical_energy_j: ``∫ |τ_appliedᵀ q̇| dt`` [J], the magnitude of the net mechanical
             power the joints deliver, integrated (braking counts as effort too).
         position_limit_ticks: Ticks at which some joint was outside its position limits
-            (given a model).
+            (given a model, as every limit count).
         velocity_limit_ticks: Ticks at which some ``|q̇ᵢ|`` exceeded its velocity limit.
         torque_limit_ticks: Ticks at which some commanded ``|τᵢ|`` exceeded its torque limit
             (the commanded torque: the plant clips the applied one).
-        compute_time_p50_us: Median controller compute time per tick [µs].
-        compute_time_p99_us: 99th percentile of the compute time [µs].
-        compute_time_max_us: Largest compute time [µs].
+        compute_time_us_p50: Median controller compute time per tick [µs].
+        compute_time_us_p99: 99th percentile of the compute time [µs].
+        compute_time_us_max: Largest compute time [µs].
+        control_period_us: The run's control period (metadata ``control_period``) [µs]; it
+            and the two below are ``None`` when the log does not record it.
+        compute_overrun_ticks: Ticks whose compute time exceeded the control period.
+        compute_exceeds_period: Whether the p99 compute time exceeds the control period: the
+            law could not keep this rate on this machine in real time.
+        duration_s: Time the run covered: last minus first tick time, plus one control period
+            when known (the last command holds for that long) [s].
+        steps: Number of control ticks.
+        realtime_factor: Run time over wall time (metadata ``realtime_factor``).
+        learning_trials: For iterative learning, the trial this log is (metadata ``trial``,
+            1 for the first): the law rehearsed the motion that many times.
     """
 
     rms_joint_error_rad: float | None = None
     max_joint_error_rad: float | None = None
+    final_joint_error_rad: float | None = None
     itae_joint_error_rad_s2: float | None = None
     settling_time_s: float | None = None
     overshoot_percent: float | None = None
-    rms_position_error_mm: float | None = None
-    max_position_error_mm: float | None = None
-    itae_position_error_mm_s2: float | None = None
-    rms_orientation_error_deg: float | None = None
-    max_orientation_error_deg: float | None = None
-    itae_orientation_error_deg_s2: float | None = None
+    rms_tool_position_error_mm: float | None = None
+    max_tool_position_error_mm: float | None = None
+    final_tool_position_error_mm: float | None = None
+    itae_tool_position_error_mm_s2: float | None = None
+    rms_tool_orientation_error_deg: float | None = None
+    max_tool_orientation_error_deg: float | None = None
+    itae_tool_orientation_error_deg_s2: float | None = None
     rms_force_error_n: float | None = None
     max_force_error_n: float | None = None
     max_normal_force_n: float | None = None
+    target_force_n: float | None = None
+    rms_velocity_estimate_error_rad_s: float | None = None
     rms_torque_nm: float
     max_abs_torque_nm: float
     max_torque_rate_nm_s: float | None = None
@@ -119,21 +184,73 @@ class Metrics:
     position_limit_ticks: int | None = None
     velocity_limit_ticks: int | None = None
     torque_limit_ticks: int | None = None
-    compute_time_p50_us: float
-    compute_time_p99_us: float
-    compute_time_max_us: float
+    compute_time_us_p50: float
+    compute_time_us_p99: float
+    compute_time_us_max: float
+    control_period_us: float | None = None
+    compute_overrun_ticks: int | None = None
+    compute_exceeds_period: bool | None = None
+    duration_s: float
+    steps: int
+    realtime_factor: float | None = None
+    learning_trials: int | None = None
 
-    def to_dict(self) -> dict[str, float]:
-        """The applicable metrics as a flat ``{name: float}`` dict, ready for ``json.dumps``.
+    def to_dict(self) -> dict[str, float | int | bool]:
+        """The applicable metrics as a flat ``{name: value}`` dict, ready for ``json.dumps``.
 
-        Metrics that do not apply (``None``) and non-finite values (an unsettled run's
-        ``inf`` settling time) are left out: JSON has no infinity.
+        Values are ``float``, ``int`` (counts) or ``bool`` (flags). Metrics that do not apply
+        (``None``) and non-finite values (an unsettled run's ``inf`` settling time) are left
+        out: JSON has no infinity.
         """
-        return {
-            name: float(value)
-            for name, value in asdict(self).items()
-            if value is not None and math.isfinite(value)
-        }
+        result: dict[str, float | int | bool] = {}
+        for f in fields(self):
+            value = getattr(self, f.name)
+            if value is None or (isinstance(value, float) and not math.isfinite(value)):
+                continue
+            result[f.name] = value
+        return result
+
+
+#: A short label with its unit for every :class:`Metrics` field, in field order (tables).
+METRIC_LABELS: dict[str, str] = {
+    "rms_joint_error_rad": "RMS joint error [rad]",
+    "max_joint_error_rad": "max joint error [rad]",
+    "final_joint_error_rad": "final joint error [rad]",
+    "itae_joint_error_rad_s2": "ITAE joint error [rad·s²]",
+    "settling_time_s": "settling time (2 %) [s]",
+    "overshoot_percent": "overshoot [%]",
+    "rms_tool_position_error_mm": "RMS tool position error [mm]",
+    "max_tool_position_error_mm": "max tool position error [mm]",
+    "final_tool_position_error_mm": "final tool position error [mm]",
+    "itae_tool_position_error_mm_s2": "ITAE tool position error [mm·s²]",
+    "rms_tool_orientation_error_deg": "RMS tool orientation error [deg]",
+    "max_tool_orientation_error_deg": "max tool orientation error [deg]",
+    "itae_tool_orientation_error_deg_s2": "ITAE tool orientation error [deg·s²]",
+    "rms_force_error_n": "RMS normal-force error [N]",
+    "max_force_error_n": "max normal-force error [N]",
+    "max_normal_force_n": "max normal force [N]",
+    "target_force_n": "target normal force [N]",
+    "rms_velocity_estimate_error_rad_s": "RMS velocity estimate error [rad/s]",
+    "rms_torque_nm": "RMS torque [N·m]",
+    "max_abs_torque_nm": "max |torque| [N·m]",
+    "max_torque_rate_nm_s": "max torque rate [N·m/s]",
+    "rms_torque_rate_nm_s": "RMS torque rate [N·m/s]",
+    "torque_variation_nm_s": "chattering (torque variation) [N·m/s]",
+    "mechanical_energy_j": "mechanical energy [J]",
+    "position_limit_ticks": "beyond position limits [ticks]",
+    "velocity_limit_ticks": "beyond velocity limits [ticks]",
+    "torque_limit_ticks": "beyond torque limits [ticks]",
+    "compute_time_us_p50": "compute time p50 [µs]",
+    "compute_time_us_p99": "compute time p99 [µs]",
+    "compute_time_us_max": "compute time max [µs]",
+    "control_period_us": "control period [µs]",
+    "compute_overrun_ticks": "compute over the period [ticks]",
+    "compute_exceeds_period": "p99 compute exceeds the period [yes/no]",
+    "duration_s": "duration [s]",
+    "steps": "control ticks [ticks]",
+    "realtime_factor": "real-time factor [×]",
+    "learning_trials": "learning trial [trials]",
+}
 
 
 class ToolTracking(NamedTuple):
@@ -184,81 +301,41 @@ def tool_tracking(log: RunLog, model: RobotModel) -> ToolTracking:
     )
 
 
-def compute_metrics(
-    log: RunLog,
-    model: RobotModel | None = None,
-    *,
-    target_force: float | None = None,
-    surface_normal: FloatArray | None = None,
-) -> Metrics:
+def summarize(log: RunLog, model: RobotModel | None = None) -> Metrics:
     """Every applicable metric of ``log`` (see :class:`Metrics` for each definition).
 
     Args:
-        log: The run.
-        model: The robot model, for the tool pose (Cartesian metrics of task-space runs) and
-            the joint limits (limit counts); without it those metrics are ``None``.
-        target_force: Desired normal contact force [N] (≥ 0); enables the force errors and
-            needs ``surface_normal``.
-        surface_normal: Contact surface normal (world, pointing out of the surface, any
-            length); enables the normal force, and restricts the Cartesian position error
-            to the surface plane (the normal direction is force-controlled).
+        log: The run; its force target and contact normal are its own task reference's.
+        model: The robot model, for the tool pose (tool metrics of task-space runs) and the
+            joint limits (limit counts); without it those metrics are ``None``.
 
     Raises:
-        ValueError: On a target force without a surface normal, a negative or non-finite
-            target, a zero or non-finite normal, or force metrics on a log without a wrench.
+        ValueError: If a contact run's log has no finite tool wrench to measure the force by.
         DimensionMismatch: If the model's joint count differs from the log's.
     """
-    normal = _unit_normal(surface_normal)
-    if target_force is not None:
-        if not (math.isfinite(target_force) and target_force >= 0):
-            raise ValueError(f"target_force must be a finite force ≥ 0 [N], got {target_force}")
-        if normal is None:
-            raise ValueError(
-                "target_force needs surface_normal, the world direction the contact force "
-                "pushes the tool (e.g. [0, 0, 1] for a table below it)"
-            )
     if model is not None:
         _check_model(log, model)
-
-    values: dict[str, float | int | None] = {}
-    if not log.has_task:
+    kind = run_kind(log)
+    values: dict[str, Any] = {}
+    if kind is RunKind.JOINT:
         values.update(_joint_error_metrics(log))
         values.update(_step_metrics(log))
-    elif model is not None:
-        values.update(_cartesian_metrics(log, tool_tracking(log, model), normal))
-    if normal is not None:
-        values.update(_force_metrics(log, normal, target_force))
+    if log.has_task and model is not None:
+        values.update(_tool_metrics(log, tool_tracking(log, model)))
+    if kind is RunKind.CONTACT:
+        values.update(_force_metrics(log))
+    if log.metadata.get("estimator") is not None:
+        values["rms_velocity_estimate_error_rad_s"] = float(np.sqrt(np.mean(log.velocity_error**2)))
     values.update(_torque_metrics(log))
     if model is not None:
         values.update(_limit_metrics(log, model))
-    compute_us = log.compute_time * 1e6
-    p50, p99 = np.percentile(compute_us, [50, 99])
-    values.update(
-        compute_time_p50_us=float(p50),
-        compute_time_p99_us=float(p99),
-        compute_time_max_us=float(compute_us.max()),
-    )
-    return Metrics(**values)  # type: ignore[arg-type]  # keys are Metrics' fields
+    values.update(_timing_metrics(log))
+    return Metrics(**values)
 
 
 def _check_model(log: RunLog, model: RobotModel) -> None:
     if log.q.shape[1] != model.dof:
         raise DimensionMismatch("log.q", (log.steps, model.dof), log.q.shape)
-
-
-def _unit_normal(surface_normal: FloatArray | None) -> FloatArray | None:
-    if surface_normal is None:
-        return None
-    normal = np.asarray(surface_normal, dtype=float)
-    if normal.shape != (3,):
-        raise DimensionMismatch("surface_normal", (3,), normal.shape)
-    norm = float(np.linalg.norm(normal))
-    if not (math.isfinite(norm) and norm > 0):
-        raise ValueError(
-            f"surface_normal must be a finite non-zero 3-vector (world), got {normal.tolist()}"
-        )
-    result: FloatArray = normal / norm
-    return result
 
 
 def _integral(values: FloatArray, t: FloatArray) -> float:
@@ -275,6 +352,7 @@ def _joint_error_metrics(log: RunLog) -> dict[str, float]:
     return {
         "rms_joint_error_rad": float(np.sqrt(np.mean(error**2))),
         "max_joint_error_rad": float(np.abs(error).max()),
+        "final_joint_error_rad": float(np.abs(error[-1]).max()),
         "itae_joint_error_rad_s2": _itae(log.t, np.linalg.norm(error, axis=1)),
     }
 
@@ -309,43 +387,58 @@ def _step_metrics(log: RunLog) -> dict[str, float]:
     }
 
 
-def _cartesian_metrics(
-    log: RunLog, tracking: ToolTracking, normal: FloatArray | None
-) -> dict[str, float]:
+def _normals(log: RunLog) -> FloatArray:
+    """The contact normal per tick, zero where there is none (so projections leave the
+    free-space ticks alone)."""
+    normal: FloatArray = np.where(np.isfinite(log.task_normal), log.task_normal, 0.0)
+    return normal
+
+
+def _tool_metrics(log: RunLog, tracking: ToolTracking) -> dict[str, float]:
     error = tracking.position_error_m
-    if normal is not None:
-        error = error - np.outer(error @ normal, normal)
-    distance_mm = np.linalg.norm(error, axis=1) * 1e3
+    normal = _normals(log)
+    across = error - np.einsum("ij,ij->i", error, normal)[:, None] * normal
+    distance_mm = np.linalg.norm(across, axis=1) * 1e3
     angle_deg = np.degrees(tracking.orientation_error_rad)
     return {
-        "rms_position_error_mm": float(np.sqrt(np.mean(distance_mm**2))),
-        "max_position_error_mm": float(distance_mm.max()),
-        "itae_position_error_mm_s2": _itae(log.t, distance_mm),
-        "rms_orientation_error_deg": float(np.sqrt(np.mean(angle_deg**2))),
-        "max_orientation_error_deg": float(angle_deg.max()),
-        "itae_orientation_error_deg_s2": _itae(log.t, angle_deg),
+        "rms_tool_position_error_mm": float(np.sqrt(np.mean(distance_mm**2))),
+        "max_tool_position_error_mm": float(distance_mm.max()),
+        "final_tool_position_error_mm": float(distance_mm[-1]),
+        "itae_tool_position_error_mm_s2": _itae(log.t, distance_mm),
+        "rms_tool_orientation_error_deg": float(np.sqrt(np.mean(angle_deg**2))),
+        "max_tool_orientation_error_deg": float(angle_deg.max()),
+        "itae_tool_orientation_error_deg_s2": _itae(log.t, angle_deg),
     }
 
 
-def _force_metrics(log: RunLog, normal: FloatArray, target_force: float | None) -> dict[str, float]:
-    force = log.wrench[:, :3] @ normal
-    if not np.isfinite(force).all():
+def _force_metrics(log: RunLog) -> dict[str, float]:
+    with_normal = np.isfinite(log.task_normal).all(axis=1)
+    if not with_normal.any():
+        return {}
+    if not np.isfinite(log.wrench[with_normal]).all():
         raise ValueError(
             "the log's tool wrench is not finite; force metrics need a run whose plant "
             "reports the tool wrench"
         )
-    values = {"max_normal_force_n": float(force.max())}
-    if target_force is None:
+    # NaN where the reference has no normal (or no wrench): those ticks have no target.
+    force = np.einsum("ij,ij->i", log.wrench[:, :3], log.task_normal)
+    target = np.einsum("ij,ij->i", log.task_wrench_ref[:, :3], log.task_normal)
+    values = {"max_normal_force_n": float(force[with_normal].max())}
+    has_target = np.isfinite(target)
+    if not has_target.any():  # normal and wrench set at different ticks: nothing to compare
         return values
-    touching = np.flatnonzero(force > CONTACT_THRESHOLD_N)
-    window = np.zeros(log.steps, dtype=bool)
+    touching = np.flatnonzero(force > CONTACT_THRESHOLD_N)  # NaN compares False
+    window = has_target.copy()
     if touching.size:
-        window = log.t >= log.t[touching[0]] + FORCE_SETTLE_TIME_S
+        window &= log.t >= log.t[touching[0]] + FORCE_SETTLE_TIME_S
     if not window.any():
-        window[:] = True
-    error = force[window] - target_force
-    values["rms_force_error_n"] = float(np.sqrt(np.mean(error**2)))
-    values["max_force_error_n"] = float(np.abs(error).max())
+        window = has_target
+    error = force[window] - target[window]
+    values.update(
+        rms_force_error_n=float(np.sqrt(np.mean(error**2))),
+        max_force_error_n=float(np.abs(error).max()),
+        target_force_n=float(target[has_target][-1]),
+    )
     return values
 
 
@@ -378,111 +471,32 @@ def _limit_metrics(log: RunLog, model: RobotModel) -> dict[str, int]:
     }
 
 
-class RunSummary(NamedTuple):
-    """Headline numbers of one run.
-
-    Attributes:
-        rms_joint_error_rad: RMS of ``q_ref − q`` over all joints and ticks [rad].
-        max_joint_error_rad: Largest ``|q_ref − q|`` of any joint at any tick [rad].
-        final_joint_error_rad: Largest ``|q_ref − q|`` at the last tick [rad].
-        max_abs_torque_nm: Largest applied ``|τ|`` [N·m].
-        compute_us_p50: Median controller compute time per tick [µs].
-        compute_us_p99: 99th percentile of the compute time [µs].
-        realtime_factor: Simulated time over wall time, logging included.
-        steps: Number of control ticks.
-        rms_velocity_error_rad_s: RMS of estimated minus true joint velocity [rad/s] when an
-            estimator was in the loop, else ``None``.
-    """
-
-    rms_joint_error_rad: float
-    max_joint_error_rad: float
-    final_joint_error_rad: float
-    max_abs_torque_nm: float
-    compute_us_p50: float
-    compute_us_p99: float
-    realtime_factor: float
-    steps: int
-    rms_velocity_error_rad_s: float | None = None
-
-
-def summarize(log: RunLog) -> RunSummary:
-    """The :class:`RunSummary` of ``log`` (errors on the true state)."""
-    error = log.joint_error
-    compute_us = log.compute_time * 1e6
-    return RunSummary(
-        rms_joint_error_rad=float(np.sqrt(np.mean(error**2))),
-        max_joint_error_rad=float(np.abs(error).max()),
-        final_joint_error_rad=float(np.abs(error[-1]).max()),
-        max_abs_torque_nm=float(np.abs(log.tau_applied).max()),
-        compute_us_p50=float(np.percentile(compute_us, 50)),
-        compute_us_p99=float(np.percentile(compute_us, 99)),
-        realtime_factor=float(log.metadata.get("realtime_factor", float("nan"))),
-        steps=log.steps,
-        rms_velocity_error_rad_s=(
-            None
-            if log.metadata.get("estimator") is None
-            else float(np.sqrt(np.mean(log.velocity_error**2)))
-        ),
-    )
-
-
-class TaskSummary(NamedTuple):
-    """Task-space metrics of a run.
-
-    Attributes:
-        rms_cartesian_error_mm: RMS tool position error [mm] (across the surface normal for
-            contact tasks, where the normal is force-controlled).
-        max_cartesian_error_mm: Largest tool position error [mm], same convention.
-        rms_orientation_error_deg: RMS tool orientation error [deg] (angle of R_d Rᵀ).
-        rms_force_error_n: RMS normal-force error [N] from 0.5 s after first contact; ``None``
-            for free-space tasks.
-        max_force_n: Largest normal contact force [N]; ``None`` for free-space tasks.
-    """
-
-    rms_cartesian_error_mm: float
-    max_cartesian_error_mm: float
-    rms_orientation_error_deg: float
-    rms_force_error_n: float | None = None
-    max_force_n: float | None = None
-
-
-def task_summary(
-    log: RunLog,
-    model: RobotModel,
-    *,
-    normal: np.ndarray | None = None,
-    target_force: float | None = None,
-    contact_threshold: float = 0.5,
-) -> TaskSummary:
-    """Cartesian (and, given a surface ``normal``, force) metrics of a task-space run.
-
-    Args:
-        log: The run log (with a task reference).
-        model: The robot model, for the tool pose at each logged (true) configuration.
-        normal: Surface normal (world) for contact tasks.
-        target_force: Desired normal force [N] for contact tasks.
-        contact_threshold: Normal force [N] that counts as contact.
-    """
-    tracking = tool_tracking(log, model)
-    error = tracking.position_error_m
-    rms_force = max_force = None
-    if normal is not None:
-        n = normal / np.linalg.norm(normal)
-        error = error - np.outer(error @ n, n)
-        force = log.wrench[:, :3] @ n
-        max_force = float(force.max())
-        if target_force is not None:
-            touching = np.flatnonzero(force > contact_threshold)
-            if touching.size:
-                settled = log.t >= log.t[touching[0]] + FORCE_SETTLE_TIME_S
-                if settled.any():
-                    rms_force = float(np.sqrt(np.mean((force[settled] - target_force) ** 2)))
-    distance = np.linalg.norm(error, axis=1) * 1e3
-    angles = tracking.orientation_error_rad
-    return TaskSummary(
-        rms_cartesian_error_mm=float(np.sqrt(np.mean(distance**2))),
-        max_cartesian_error_mm=float(distance.max()),
-        rms_orientation_error_deg=float(np.degrees(np.sqrt(np.mean(angles**2)))),
-        rms_force_error_n=rms_force,
-        max_force_n=max_force,
-    )
+def _timing_metrics(log: RunLog) -> dict[str, Any]:
+    """Compute time against the control period, and the run's length, rate and trial."""
+    compute_s = log.compute_time
+    p50, p99 = np.percentile(compute_s, [50, 99])
+    span = float(log.t[-1] - log.t[0])
+    values: dict[str, Any] = {
+        "compute_time_us_p50": float(p50) * 1e6,
+        "compute_time_us_p99": float(p99) * 1e6,
+        "compute_time_us_max": float(compute_s.max()) * 1e6,
+        "duration_s": span,
+        "steps": log.steps,
+    }
+    period = log.metadata.get("control_period")
+    if period is not None:
+        period = float(period)
+        values.update(
+            control_period_us=period * 1e6,
+            # Compared in seconds, as logged: no rounding through the µs conversion.
+            compute_overrun_ticks=int((compute_s > period).sum()),
+            compute_exceeds_period=bool(p99 > period),
+            duration_s=span + period,
+        )
+    realtime_factor = log.metadata.get("realtime_factor")
+    if realtime_factor is not None:
+        values["realtime_factor"] = float(realtime_factor)
+    trial = log.metadata.get("trial")
+    if trial is not None:
+        values["learning_trials"] = int(trial)
+    return values

@@ -122,16 +122,26 @@ def plot_cartesian_errors(
 
 
 def plot_forces(runs: Mapping[str, RunLog], path: Path, *, colors: Sequence[str]) -> Path:
-    """True tool force components [N], world axes, against time, one panel per axis."""
+    """True tool force components [N], world axes, against time, one panel per axis; dashed,
+    the force the task reference asked for (its ``task_wrench_ref``, where it set one).
+
+    Args:
+        runs: The runs, each with a finite tool wrench.
+        path: PNG to write.
+        colors: One colour per run, in order.
+    """
     with mpl.rc_context(_STYLE):
         figure = Figure(figsize=(9.0, 6.0), layout="constrained")
         axes = figure.subplots(3, 1, sharex=True)
         for (name, log), color in zip(runs.items(), colors, strict=True):
+            desired = np.isfinite(log.task_wrench_ref[:, :3]).any()
             for i, ax in enumerate(axes):
                 ax.plot(log.t, log.wrench[:, i], color=color, label=name if i == 0 else None)
+                if desired:  # NaN ticks (free space) leave gaps in the line
+                    ax.plot(log.t, log.task_wrench_ref[:, i], color=color, linestyle="--")
         for ax, axis_name in zip(axes, "xyz", strict=True):
             ax.set_ylabel(f"f_{axis_name} [N]")
-        axes[0].set_title("Contact force on the tool (world axes)")
+        axes[0].set_title("Contact force on the tool (world axes); dashed: desired")
         axes[-1].set_xlabel("time [s]")
         _legend(figure, len(runs))
         return _save(figure, path)

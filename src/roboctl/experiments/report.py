@@ -1,5 +1,9 @@
 """Comparison report of closed-loop runs: logs, ``metrics.json``, PNG plots and one HTML page.
 
+Runs of different kinds — joint, free-space, contact (:func:`~roboctl.experiments.metrics.run_kind`)
+— are never ranked against each other: each kind is ranked by its own metric
+(:func:`~roboctl.experiments.metrics.ranking_metric`), and the table groups the columns by kind.
+
 The HTML page is self-contained: the plots are embedded as base64 ``data:`` URIs, the
 stylesheet is inline, and nothing loads from anywhere else (no scripts, fonts or CSS from the
 network; a Content-Security-Policy forbids it), so the page opens offline and can be mailed
@@ -17,68 +21,71 @@ import re
 from collections.abc import Mapping
 from dataclasses import fields
 from pathlib import Path
+from typing import NamedTuple
 
 import numpy as np
 
 from roboctl.errors import DimensionMismatch
 from roboctl.experiments import plots
-from roboctl.experiments.metrics import Metrics, ToolTracking, compute_metrics, tool_tracking
+from roboctl.experiments.metrics import (
+    METRIC_LABELS,
+    Metrics,
+    RunKind,
+    ToolTracking,
+    ranked_name,
+    ranking_metric,
+    run_kind,
+    summarize,
+    tool_tracking,
+)
 from roboctl.models.robot_model import RobotModel
 from roboctl.runtime.run_log import RunLog
 
 _LOGGER = logging.getLogger(__name__)
 
-#: Label and unit of every :class:`Metrics` field, in table order.
-METRIC_LABELS: dict[str, tuple[str, str]] = {
-    "rms_joint_error_rad": ("RMS joint error", "rad"),
-    "max_joint_error_rad": ("max joint error", "rad"),
-    "itae_joint_error_rad_s2": ("ITAE joint error", "rad·s²"),
-    "settling_time_s": ("settling time (2 %)", "s"),
-    "overshoot_percent": ("overshoot", "%"),
-    "rms_position_error_mm": ("RMS tool position error", "mm"),
-    "max_position_error_mm": ("max tool position error", "mm"),
-    "itae_position_error_mm_s2": ("ITAE tool position error", "mm·s²"),
-    "rms_orientation_error_deg": ("RMS tool orientation error", "deg"),
-    "max_orientation_error_deg": ("max tool orientation error", "deg"),
-    "itae_orientation_error_deg_s2": ("ITAE tool orientation error", "deg·s²"),
-    "rms_force_error_n": ("RMS normal-force error", "N"),
-    "max_force_error_n": ("max normal-force error", "N"),
-    "max_normal_force_n": ("max normal force", "N"),
-    "rms_torque_nm": ("RMS torque", "N·m"),
-    "max_abs_torque_nm": ("max |torque|", "N·m"),
-    "max_torque_rate_nm_s": ("max torque rate", "N·m/s"),
-    "rms_torque_rate_nm_s": ("RMS torque rate", "N·m/s"),
-    "torque_variation_nm_s": ("chattering (torque variation)", "N·m/s"),
-    "mechanical_energy_j": ("mechanical energy", "J"),
-    "position_limit_ticks": ("ticks beyond position limits", "ticks"),
-    "velocity_limit_ticks": ("ticks beyond velocity limits", "ticks"),
-    "torque_limit_ticks": ("ticks beyond torque limits", "ticks"),
-    "compute_time_p50_us": ("compute time p50", "µs"),
-    "compute_time_p99_us": ("compute time p99", "µs"),
-    "compute_time_max_us": ("compute time max", "µs"),
-}
-#: Runs are ranked (lowest first) by the first of these that every run has.
-RANKING_METRICS = (
-    "rms_position_error_mm",
-    "rms_joint_error_rad",
-    "rms_force_error_n",
-    "rms_torque_nm",
+#: Metrics where lower is not simply better (no "best" highlight): settings, targets, flags.
+_UNRANKED = frozenset(
+    {
+        "max_normal_force_n",
+        "target_force_n",
+        "control_period_us",
+        "compute_exceeds_period",
+        "duration_s",
+        "steps",
+        "realtime_factor",
+        "learning_trials",
+    }
 )
-#: Metrics where lower is not simply better (no "best" highlight).
-_UNRANKED = frozenset({"max_normal_force_n"})
-#: Run settings shown in the runs table, with their labels.
+#: Run settings shown in the runs table, with their labels (the rest are metrics).
 _SETTINGS = (
     ("controller_name", "controller"),
     ("controller", "class"),
     ("plant", "plant"),
     ("estimator", "estimator"),
     ("task", "task"),
-    ("duration", "duration [s]"),
-    ("control_period", "control period [s]"),
-    ("realtime_factor", "real-time factor"),
 )
+#: Heading of each kind's ranking.
+_KIND_TITLES = {
+    RunKind.JOINT: "Joint-space runs",
+    RunKind.FREE_SPACE: "Free-space task runs",
+    RunKind.CONTACT: "Contact task runs",
+}
 #: Wrench magnitudes [N, N·m] below this count as "no contact force in this run".
 _WRENCH_FLOOR = 1e-9
+
+
+class Ranking(NamedTuple):
+    """The runs of one kind, best first.
+
+    Attributes:
+        kind: What the runs tracked.
+        metric: The :class:`Metrics` field they are ranked by (lowest first).
+        order: Run names, best first; runs without a finite value of ``metric`` come last.
+    """
+
+    kind: RunKind
+    metric: str
+    order: tuple[str, ...]
 
 
 def write_report(
@@ -88,13 +95,17 @@ def write_report(
     *,
     title: str,
     metrics: Mapping[str, Metrics] | None = None,
+    save_logs: bool = True,
 ) -> Path:
     """Write a comparison report of ``runs`` into ``out_dir`` and return the HTML page's path.
 
-    Written files: ``<run>.npz`` per run (:meth:`RunLog.save`; the name made file-safe),
+    Written files: ``<run>.npz`` per run (:meth:`RunLog.save`; the name made file-safe; only
+    with ``save_logs``),
     ``metrics.json`` (``{run: Metrics.to_dict()}``), the PNG plots — ``joint_error.png``
     (joint-space runs), ``cartesian_error.png`` and ``cartesian_path.png`` (task-space runs),
-    ``torques.png``, ``forces.png`` (runs with a contact force) — and ``report.html``.
+    ``torques.png``, ``forces.png`` (runs with a contact force) — and ``report.html``, which
+    ranks each kind of run by its own metric and warns of every run whose p99 compute time
+    exceeds its control period.
 
     Args:
         out_dir: Folder to write into (created if missing; files of the same names are
@@ -102,8 +113,10 @@ def write_report(
         runs: The runs by display name, all of the robot ``model`` describes.
         model: The robot model, for tool poses and joint limits.
         title: Heading of the report.
-        metrics: Precomputed metrics by run name (e.g. with a force target); by default
-            :func:`compute_metrics` ``(log, model)`` for each run.
+        metrics: Precomputed metrics by run name; by default :func:`summarize`
+            ``(log, model)`` for each run.
+        save_logs: Save each run's log beside the page; False when the logs are already
+            written elsewhere (a combined page over reports that hold them).
 
     Raises:
         ValueError: If there are no runs, two names map to the same file name, or
@@ -117,34 +130,65 @@ def write_report(
             raise DimensionMismatch(f"run {name!r} q", (log.steps, model.dof), log.q.shape)
     stems = _file_stems(runs)
     if metrics is None:
-        metrics = {name: compute_metrics(log, model) for name, log in runs.items()}
+        metrics = {name: summarize(log, model) for name, log in runs.items()}
     elif set(metrics) != set(runs):
         raise ValueError(
             f"metrics must name exactly the runs {sorted(runs)}, got {sorted(metrics)}"
         )
     out = Path(out_dir)
     out.mkdir(parents=True, exist_ok=True)
-    for name, log in runs.items():
-        log.save(out / f"{stems[name]}.npz")
+    if save_logs:
+        for name, log in runs.items():
+            log.save(out / f"{stems[name]}.npz")
     (out / "metrics.json").write_text(
         json.dumps({name: metrics[name].to_dict() for name in runs}, indent=2, allow_nan=False)
     )
     figures = _write_plots(out, runs, model)
-    page = _render_html(title, model, runs, metrics, figures)
+    page = _render_html(title, model, runs, metrics, figures, save_logs)
     path = out / "report.html"
     path.write_text(page, encoding="utf-8")
     _LOGGER.info("wrote report of %d runs to %s", len(runs), path)
     return path
 
 
-def ranking(metrics: Mapping[str, Metrics]) -> tuple[str, list[str]]:
-    """The metric runs are ranked by (see ``RANKING_METRICS``) and the run names, best first.
+def rankings(runs: Mapping[str, RunLog], metrics: Mapping[str, Metrics]) -> tuple[Ranking, ...]:
+    """One :class:`Ranking` per kind of run present (joint, free space, contact, in that
+    order), each by its kind's :func:`ranking_metric`; runs with equal values keep their given
+    order.
 
-    Runs with equal values keep their given order.
+    Raises:
+        ValueError: If ``metrics`` does not name exactly the runs.
     """
-    values = {name: m.to_dict() for name, m in metrics.items()}
-    key = next(k for k in RANKING_METRICS if all(k in v for v in values.values()))
-    return key, sorted(values, key=lambda name: values[name][key])
+    if set(metrics) != set(runs):
+        raise ValueError(
+            f"metrics must name exactly the runs {sorted(runs)}, got {sorted(metrics)}"
+        )
+    kinds = {name: run_kind(log) for name, log in runs.items()}
+    result = []
+    for kind in RunKind:
+        names = [name for name in runs if kinds[name] is kind]
+        if not names:
+            continue
+        metric = ranking_metric(kind)
+
+        def score(name: str, metric: str = metric) -> tuple[bool, float]:
+            value = getattr(metrics[name], metric)
+            missing = value is None or not math.isfinite(value)
+            return missing, 0.0 if missing else float(value)
+
+        result.append(Ranking(kind, metric, tuple(sorted(names, key=score))))
+    return tuple(result)
+
+
+def compute_time_warnings(metrics: Mapping[str, Metrics]) -> list[str]:
+    """One line per run whose p99 compute time exceeds its control period, e.g. ``"ilc:
+    p99 compute 1520 µs exceeds the control period 1000 µs"``."""
+    return [
+        f"{name}: p99 compute {m.compute_time_us_p99:.4g} µs exceeds the control period "
+        f"{m.control_period_us:.4g} µs"
+        for name, m in metrics.items()
+        if m.compute_exceeds_period and m.control_period_us is not None
+    ]
 
 
 def _file_stems(runs: Mapping[str, RunLog]) -> dict[str, str]:
@@ -184,8 +228,8 @@ def _write_plots(
         figures.append(
             (
                 path,
-                "Tool position error [mm] (full 3-D; for contact runs the metrics may count "
-                "only the part along the surface) and orientation error [deg] of the task runs.",
+                "Tool position error [mm] (full 3-D; for contact runs the metrics count only "
+                "the part in the surface plane) and orientation error [deg] of the task runs.",
             )
         )
         path = plots.plot_cartesian_paths(task_runs, out / "cartesian_path.png", colors=task_colors)
@@ -203,7 +247,13 @@ def _write_plots(
         path = plots.plot_forces(
             contact_runs, out / "forces.png", colors=[colors[n] for n in contact_runs]
         )
-        figures.append((path, "True contact force on the tool, world axes [N]."))
+        figures.append(
+            (
+                path,
+                "True contact force on the tool, world axes [N]; dashed: the force the task "
+                "reference asked for.",
+            )
+        )
     return figures
 
 
@@ -226,9 +276,9 @@ th, td { padding: 6px 10px; border-bottom: 1px solid #eef0f3; text-align: right;
   white-space: nowrap; }
 th:first-child, td:first-child { text-align: left; }
 thead th { background: #f0f2f5; font-weight: 600; }
+thead th[scope="colgroup"] { text-align: center; border-left: 2px solid #fff; }
 tbody tr:hover { background: #fafbfc; }
 td.best { background: #e6f4e9; color: #17612a; font-weight: 600; }
-.unit { color: #7a8496; font-size: 12px; }
 .rank { color: #7a8496; font-weight: 400; }
 .swatch { display: inline-block; width: 10px; height: 10px; border-radius: 2px;
   margin-right: 6px; vertical-align: baseline; }
@@ -237,6 +287,11 @@ figure:last-child { margin-bottom: 0; }
 img { display: block; width: 100%; height: auto; border: 1px solid #eef0f3; border-radius: 4px; }
 figcaption { font-size: 13px; margin-top: 6px; }
 .note { font-size: 13px; margin: 10px 0 0; }
+.warning { background: #fff4e5; border: 1px solid #f0c36d; color: #7a4b00;
+  border-radius: 6px; padding: 8px 12px; margin: 8px 0 0; }
+h3 { font-size: 14px; margin: 16px 0 6px; }
+h3:first-of-type { margin-top: 0; }
+ol { margin: 0; padding-left: 24px; }
 footer { color: #7a8496; font-size: 12px; margin-top: 24px; }
 """
 # Nothing but inline styles and data: images may load; the page cannot reach the network.
@@ -249,17 +304,29 @@ def _render_html(
     runs: Mapping[str, RunLog],
     metrics: Mapping[str, Metrics],
     figures: list[tuple[Path, str]],
+    save_logs: bool = True,
 ) -> str:
-    key, order = ranking(metrics)
+    ranked = rankings(runs, metrics)
+    logs_note = " and one .npz log per run" if save_logs else " (the run logs are kept elsewhere)"
     colors = {name: plots.color_of(i) for i, name in enumerate(runs)}
     esc = html.escape
+    # Columns grouped by kind, best first within each; a rank is only ever within a kind.
+    order = [name for r in ranked for name in r.order]
+    rank_of = {name: i + 1 for r in ranked for i, name in enumerate(r.order)}
+    groups = [list(r.order) for r in ranked]
 
     def run_header(name: str) -> str:
         swatch = f'<span class="swatch" style="background:{colors[name]}"></span>'
-        rank = f'<span class="rank">#{order.index(name) + 1}</span>'
-        return f'<th scope="col">{swatch}{esc(name)} {rank}</th>'
+        rank = f'<span class="rank">#{rank_of[name]}</span>'
+        return f'<th scope="col">{swatch}{esc(ranked_name(name, metrics[name]))} {rank}</th>'
 
-    header_cells = "".join(run_header(name) for name in order)
+    kind_cells = "".join(
+        f'<th scope="colgroup" colspan="{len(r.order)}">{esc(r.kind.value)}</th>' for r in ranked
+    )
+    header_rows = (
+        f'<tr><th scope="col">kind</th>{kind_cells}</tr>'
+        f'<tr><th scope="col">run</th>{"".join(run_header(name) for name in order)}</tr>'
+    )
     metric_rows = []
     present = [
         f.name
@@ -267,17 +334,16 @@ def _render_html(
         if any(getattr(metrics[n], f.name) is not None for n in order)
     ]
     for field_name in present:
-        label, unit = METRIC_LABELS[field_name]
-        values = [getattr(metrics[name], field_name) for name in order]
-        finite = [v for v in values if v is not None and math.isfinite(v)]
-        best = min(finite) if finite and len(order) > 1 and field_name not in _UNRANKED else None
+        best: set[str] = set()
+        if field_name not in _UNRANKED:
+            for group in groups:
+                best |= _best_of(field_name, group, metrics)
         cells = []
-        for value in values:
-            css = ' class="best"' if best is not None and value == best else ""
-            cells.append(f"<td{css}>{_format(field_name, value)}</td>")
+        for name in order:
+            css = ' class="best"' if name in best else ""
+            cells.append(f"<td{css}>{_format(field_name, getattr(metrics[name], field_name))}</td>")
         metric_rows.append(
-            f'<tr><th scope="row">{esc(label)} <span class="unit">[{esc(unit)}]</span></th>'
-            f"{''.join(cells)}</tr>"
+            f'<tr><th scope="row">{esc(METRIC_LABELS[field_name])}</th>{"".join(cells)}</tr>'
         )
     settings_rows = []
     for meta_key, label in _SETTINGS:
@@ -287,9 +353,42 @@ def _render_html(
             f"<td>{esc(_format_setting(runs[name].metadata.get(meta_key)))}</td>" for name in order
         )
         settings_rows.append(f'<tr><th scope="row">{esc(label)}</th>{row}</tr>')
-    steps_cells = "".join(f"<td>{runs[name].steps}</td>" for name in order)
-    settings_rows.append(f'<tr><th scope="row">control ticks</th>{steps_cells}</tr>')
-    key_label, key_unit = METRIC_LABELS[key]
+    ranking_blocks = "\n".join(
+        f"<h3>{esc(_KIND_TITLES[r.kind])}, by {esc(METRIC_LABELS[r.metric])}, lowest first</h3>"
+        "<ol>"
+        + "".join(
+            f"<li>{esc(ranked_name(name, metrics[name]))}: "
+            f"{_format(r.metric, getattr(metrics[name], r.metric))}</li>"
+            for name in r.order
+        )
+        + "</ol>"
+        for r in ranked
+    )
+    warnings = "\n".join(
+        f'<p class="warning">⚠ {esc(line)}: it could not keep this rate in real time on this '
+        "machine.</p>"
+        for line in compute_time_warnings(metrics)
+    )
+    learning_note = (
+        '<p class="note">“(trial N)”: an iterative-learning run, the N-th repetition of the '
+        "same motion; it learned from the repetitions before it.</p>\n"
+        if any(m.learning_trials is not None for m in metrics.values())
+        else ""
+    )
+    runs_section = (
+        f"""<section>
+<h2>Runs</h2>
+<div class="table-wrap"><table>
+<thead>{header_rows}</thead>
+<tbody>
+{"".join(settings_rows)}
+</tbody>
+</table></div>
+</section>
+"""
+        if settings_rows
+        else ""
+    )
     plural = "s" if len(runs) != 1 else ""
     figure_blocks = "\n".join(
         f'<figure><img src="data:image/png;base64,{_base64(path)}" '
@@ -313,46 +412,56 @@ def _render_html(
 <header>
 <h1>{esc(title)}</h1>
 <p class="sub">{esc(model.name)} · {model.dof} joints · {len(runs)} run{plural}
- · ranked by {esc(key_label)} [{esc(key_unit)}], lowest first</p>
+ · each kind of run ranked by its own metric, never against another kind</p>
+{warnings}
 </header>
+<section>
+<h2>Ranking</h2>
+{ranking_blocks}
+{learning_note}</section>
 <section>
 <h2>Metrics</h2>
 <div class="table-wrap"><table>
-<thead><tr><th scope="col">metric</th>{header_cells}</tr></thead>
+<thead>{header_rows}</thead>
 <tbody>
 {"".join(metric_rows)}
 </tbody>
 </table></div>
-<p class="note">Columns are ordered by rank; the best value of each row is highlighted. All
-errors are on the true state. “—”: not applicable to that run.</p>
+<p class="note">Columns are grouped by kind and ordered by rank; the best value of each row
+within a kind is highlighted. All errors are on the true state. “—”: not applicable to that
+run.</p>
 </section>
-<section>
-<h2>Runs</h2>
-<div class="table-wrap"><table>
-<thead><tr><th scope="col">setting</th>{header_cells}</tr></thead>
-<tbody>
-{"".join(settings_rows)}
-</tbody>
-</table></div>
-</section>
-<section>
+{runs_section}<section>
 <h2>Plots</h2>
 {figure_blocks}
 </section>
-<footer>Written by roboctl. Files alongside: {files} and one .npz log per run.</footer>
+<footer>Written by roboctl. Files alongside: {files}{logs_note}.</footer>
 </main>
 </body>
 </html>
 """
 
 
+def _best_of(field_name: str, names: list[str], metrics: Mapping[str, Metrics]) -> set[str]:
+    """The runs of one kind with the lowest finite value of ``field_name``; none when there is
+    nothing to tell apart (a single run, or every run of the kind equal)."""
+    values = {name: getattr(metrics[name], field_name) for name in names}
+    finite = {n: v for n, v in values.items() if v is not None and math.isfinite(v)}
+    if len(names) < 2 or (len(finite) == len(names) and len(set(finite.values())) < 2):
+        return set()
+    lowest = min(finite.values(), default=None)
+    return {n for n, v in finite.items() if v == lowest}
+
+
 def _format(field_name: str, value: float | None) -> str:
     if value is None:
         return "—"
+    if isinstance(value, bool):
+        return "yes" if value else "no"
+    if isinstance(value, int):
+        return str(value)
     if math.isinf(value):
         return "not settled" if field_name == "settling_time_s" else "∞"
-    if field_name.endswith("_ticks"):
-        return str(int(value))
     return f"{value:.4g}"
 
 

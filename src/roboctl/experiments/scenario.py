@@ -32,15 +32,7 @@ from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any, NamedTuple
 
-from roboctl.errors import InvalidGains, RoboctlError
-from roboctl.experiments.joint_motion import (
-    JointMotionRun,
-    JointTrajectoryKind,
-    PlantKind,
-    VelocityEstimatorKind,
-)
-from roboctl.experiments.metrics import summarize
-from roboctl.experiments.task_motion import TaskKind, TaskMotionRun
+from roboctl.errors import RoboctlError
 from roboctl.plants.sensors import JointSensors
 from roboctl.runtime.run_log import RunLog
 
@@ -48,6 +40,52 @@ if sys.version_info >= (3, 11):
     import tomllib
 else:  # pragma: no cover - Python 3.10
     import tomli as tomllib
+
+
+class VelocityEstimatorKind(enum.Enum):
+    """Which joint-velocity estimator sits between the encoders and the controller."""
+
+    NONE = "none"
+    FINITE_DIFFERENCE = "finite_difference"
+    BUTTERWORTH = "butterworth"
+    KALMAN = "kalman"
+
+
+class JointTrajectoryKind(enum.Enum):
+    """Which joint-space reference a run follows (all from ``home`` toward the default
+    target; see :func:`roboctl.experiments.setup.joint_trajectory`).
+
+    ``minjerk`` is an alias of ``quintic``: the rest-to-rest minimum-jerk profile *is* the
+    quintic with zero boundary velocity and acceleration (Flash & Hogan), so both names give
+    the same run; a scenario that says ``minjerk`` reads back as ``quintic``.
+    """
+
+    QUINTIC = "quintic"
+    MINJERK = "quintic"  # an alias (see the class docstring)
+    TRAPEZOID = "trapezoid"
+    SPLINE = "spline"
+    SINE = "sine"
+    FOURIER = "fourier"
+
+    @classmethod
+    def _missing_(cls, value: object) -> JointTrajectoryKind | None:
+        return cls.QUINTIC if value == "minjerk" else None
+
+
+class PlantKind(enum.Enum):
+    """Which plant a run uses."""
+
+    MUJOCO = "mujoco"
+    RIGID_BODY = "rigid"
+
+
+class TaskKind(enum.Enum):
+    """Which task-space task a run performs (see
+    :func:`roboctl.experiments.setup.task_trajectory`)."""
+
+    LINE = "line"
+    CIRCLE = "circle"
+    PRESS = "press"
 
 
 class ScenarioError(RoboctlError, ValueError):
@@ -69,7 +107,8 @@ class PlantSettings:
     Attributes:
         kind: ``mujoco`` (realistic) or ``rigid`` (the exact rigid-body model).
         timestep: Integration step [s].
-        friction: Simulate the robot's published joint friction.
+        friction: Simulate the robot's published joint friction (and let the joint laws that
+            compensate friction compensate it; a frictionless plant gets no compensation).
         mass_scale: Factor on every link mass and inertia, unknown to the controller.
         payload_kg: Point mass at the tool [kg], unknown to the controller.
         actuation_delay_ticks: Control ticks between a command and its effect.
@@ -191,30 +230,37 @@ class ControllerSettings:
     """The control law.
 
     Attributes:
-        name: Registered controller name (``roboctl.controllers.CONTROLLERS``).
+        name: Registered controller name (``roboctl.experiments.registry.CONTROLLERS``);
+            empty for the default law of the reference (:data:`DEFAULT_JOINT_LAW` for joint
+            motion, :data:`DEFAULT_TASK_LAW` for a task).
         control_period: Controller period [s], a multiple of the plant timestep.
         gains: Gain overrides by field name of the law's gain set: a number (applied to every
             joint) or a list with one value per joint.
-        trials: Learning trials (``ilc`` only).
+        trials: Repetitions for a law that learns over trials (``ilc``); 1 otherwise.
         policy: Folder of a trained policy (``policy`` only; ``roboctl train --out``).
     """
 
-    name: str = "pd_gravity"
+    name: str = ""
     control_period: float = 1e-3
-    gains: dict[str, float | list[float]] = field(default_factory=dict)
+    gains: dict[str, float | list[float] | list[list[float]]] = field(default_factory=dict)
     trials: int = 1
     policy: str = ""
 
     def problems(self, path: str) -> list[str]:
         """Name and range problems of these settings."""
-        from roboctl.controllers.registry import CONTROLLERS
+        from roboctl.experiments.registry import CONTROLLERS
 
         problems = _positive(path, self, "control_period", "trials")
-        if self.name not in CONTROLLERS:
+        if self.name and self.name not in CONTROLLERS:
             problems.append(_unknown(f"{path}name", self.name, list(CONTROLLERS), "controller"))
-        elif self.trials > 1 and self.name != "ilc":
-            problems.append(f"{path}trials: {self.trials} trials need name = 'ilc'")
         return problems
+
+
+#: The law a joint run uses when the scenario names none.
+DEFAULT_JOINT_LAW = "pd_gravity"
+#: The law a task run uses when the scenario names none: it tracks the tool without needing a
+#: force sensor, on free-space and contact tasks alike.
+DEFAULT_TASK_LAW = "cartesian_impedance"
 
 
 class ModelKnowledge(enum.Enum):
@@ -277,49 +323,86 @@ class Scenario:
     def problems(self) -> list[str]:
         """Every range or cross-field problem, one line each (empty when runnable).
 
-        Besides ranges, this loads the robot and builds the controller once, so a bad robot
-        path or an out-of-range gain is reported here, before anything runs.
+        A setting that does not apply to this kind of run (a contact surface without a contact
+        task, a force-sensor noise without a force sensor, a joint trajectory on a task run) is
+        a problem, never silently ignored. What needs the robot loaded (its files, the gains
+        against its joints, the controller's requirements) is checked when the setup is built
+        (:func:`roboctl.experiments.setup.build_setup`), before anything runs.
         """
-        from roboctl.controllers.registry import CONTROLLERS, task_space_controllers
+        from roboctl.experiments.registry import CONTROLLERS, task_space_controllers
 
         problems = _positive("", self, "duration")
         for section in _SECTIONS:
             problems += getattr(self, section).problems(f"{section}.")
         if problems:
             return problems
-        task_law = CONTROLLERS[self.controller.name].task_space
-        if isinstance(self.reference.task, TaskKind) and not task_law:
+        task = self.reference.task if isinstance(self.reference.task, TaskKind) else None
+        law, entry = self.law, CONTROLLERS[self.law]
+        if task is not None and not entry.task_space:
             problems.append(
-                f"controller.name: {self.controller.name!r} tracks joints, but reference.task = "
-                f"{self.reference.task.value!r} needs a task-space law; pick one of: "
+                f"controller.name: {law!r} tracks joints, but reference.task = "
+                f"{task.value!r} needs a task-space law; pick one of: "
                 f"{', '.join(task_space_controllers())}"
             )
-        if not isinstance(self.reference.task, TaskKind) and task_law:
+        if task is None and entry.task_space:
             problems.append(
-                f"reference.task: {self.controller.name!r} tracks a tool reference; set it to "
+                f"reference.task: {law!r} tracks a tool reference; set it to "
                 f"one of: {', '.join(kind.value for kind in TaskKind)}"
             )
-        if problems:
-            return problems
-        from roboctl.controllers.registry import build_controller
-        from roboctl.models.builtin import load_robot
-
-        try:
-            model = load_robot(self.robot)
-        except RoboctlError as e:
-            return [f"robot: {e}"]
-        try:
-            build_controller(
-                self.controller.name,
-                model,
-                control_period=self.controller.control_period,
-                gains=self.controller.gains,
-                policy=self.controller.policy,
+        if self.controller.trials > 1 and not entry.learns:
+            learners = [name for name, e in CONTROLLERS.items() if e.learns]
+            problems.append(
+                f"controller.trials: {law!r} does not learn over trials; "
+                f"{self.controller.trials} trials need one of: {', '.join(learners)}"
             )
-        except InvalidGains as e:
-            problems.append(f"controller.gains.{e.field}: {e}")
-        except (RoboctlError, ValueError, FileNotFoundError, ImportError) as e:
-            problems.append(f"controller: {e}")
+        if self.controller.policy and not entry.needs_artifact:
+            problems.append(
+                "controller.policy: only the 'policy' law runs a trained policy; remove it or "
+                "set controller.name = 'policy'"
+            )
+        problems += self._inapplicable(task)
+        return problems
+
+    @property
+    def law(self) -> str:
+        """The controller's registry name: ``controller.name``, or the reference's default."""
+        if self.controller.name:
+            return self.controller.name
+        return DEFAULT_TASK_LAW if isinstance(self.reference.task, TaskKind) else DEFAULT_JOINT_LAW
+
+    def _inapplicable(self, task: TaskKind | None) -> list[str]:
+        """Settings changed from their defaults that this kind of run would not use."""
+        defaults = Scenario()
+        problems = []
+        contact = task is TaskKind.PRESS
+        rigid = self.plant.kind is PlantKind.RIGID_BODY
+        if task is not None and self.reference.trajectory != defaults.reference.trajectory:
+            problems.append(
+                "reference.trajectory: a task run follows its task's tool reference; remove it "
+                "or set reference.task = 'none'"
+            )
+        if not contact:
+            for name in ("stiffness_n_per_m", "damping_n_s_per_m", "friction"):
+                if getattr(self.environment, name) != getattr(defaults.environment, name):
+                    problems.append(
+                        f"environment.{name}: only the contact task has a surface; set "
+                        "reference.task = 'press' or remove it"
+                    )
+            if self.reference.force_n != defaults.reference.force_n:
+                problems.append(
+                    "reference.force_n: only the contact task has a force target; set "
+                    "reference.task = 'press' or remove it"
+                )
+        elif rigid:
+            problems.append(
+                "plant.kind: the rigid-body plant has no contact; the press task needs 'mujoco'"
+            )
+        if (task is None or rigid) and self.sensors.ft_noise_n != defaults.sensors.ft_noise_n:
+            where = "joint runs" if task is None else "the rigid-body plant"
+            problems.append(
+                f"sensors.ft_noise_n: {where} have no force/torque sensor (task runs on the "
+                "mujoco plant do); remove it"
+            )
         return problems
 
     @classmethod
@@ -412,13 +495,21 @@ class ScenarioResult(NamedTuple):
 
     Attributes:
         log: The run log (the last trial's for learning laws).
-        metrics: Flat metrics, JSON-ready (keys with units).
+        metrics: Flat metrics, JSON-ready (the one vocabulary: names with units).
         trial_logs: Every trial's log for learning laws; empty otherwise.
+        gains: The gains the controller actually used, as scenario values.
     """
 
     log: RunLog
-    metrics: dict[str, float | list[float]]
+    metrics: dict[str, Any]
     trial_logs: tuple[RunLog, ...] = ()
+    gains: dict[str, Any] = {}  # noqa: RUF012 (NamedTuple default, never mutated)
+
+    def used_scenario(self, scenario: Scenario) -> Scenario:
+        """``scenario`` with the gains the run actually used written in (``--out``)."""
+        data = scenario.to_dict()
+        data["controller"]["gains"] = dict(self.gains)
+        return Scenario.from_dict(data)
 
 
 def load_scenario(path: str | Path) -> Scenario:
@@ -438,67 +529,23 @@ def load_scenario(path: str | Path) -> Scenario:
 
 
 def run_scenario(scenario: Scenario, *, log_path: str | Path | None = None) -> ScenarioResult:
-    """Run a scenario and compute its headline metrics.
+    """Build the scenario's setup, run it and compute its metrics (one vocabulary:
+    :func:`roboctl.experiments.metrics.summarize`).
 
     Args:
         scenario: A validated scenario.
         log_path: Where to save the run log (``.npz``), if anywhere.
+
+    Raises:
+        ScenarioError: For a setting the robot or controller cannot honour (before the run).
     """
-    s = scenario
-    sensors = s.sensors.joint_sensors(s.seed)
-    if isinstance(s.reference.task, TaskKind):
-        task_run = TaskMotionRun(
-            robot=s.robot,
-            controller=s.controller.name,
-            task=s.reference.task,
-            duration=s.duration,
-            control_period=s.controller.control_period,
-            plant_timestep=s.plant.timestep,
-            force_n=s.reference.force_n,
-            wall_stiffness=s.environment.stiffness_n_per_m,
-            wall_damping=s.environment.damping_n_s_per_m,
-            wall_friction=s.environment.friction,
-            ft_noise=s.sensors.ft_noise_n,
-            friction=s.plant.friction,
-            gains=s.controller.gains,
-            payload_kg=s.plant.payload_kg,
-            mass_scale=s.plant.mass_scale,
-            sensors=sensors,
-            actuation_delay_ticks=s.plant.actuation_delay_ticks,
-        )
-        log, task = task_run.run(log_path=log_path)
-        metrics = _flat(summarize(log)._asdict())
-        for key in ("rms_joint_error_rad", "max_joint_error_rad", "final_joint_error_rad"):
-            metrics.pop(key)  # measured against the null-space posture: meaningless here
-        metrics.update(_flat(task._asdict()))
-        return ScenarioResult(log, metrics)
-    run = JointMotionRun(
-        robot=s.robot,
-        controller=s.controller.name,
-        duration=s.duration,
-        plant=s.plant.kind,
-        control_period=s.controller.control_period,
-        plant_timestep=s.plant.timestep,
-        friction=s.plant.friction,
-        sensors=sensors,
-        velocity_estimator=s.estimator.velocity,
-        gains=s.controller.gains,
-        payload_kg=s.plant.payload_kg,
-        mass_scale=s.plant.mass_scale,
-        trajectory=s.reference.trajectory,
-        actuation_delay_ticks=s.plant.actuation_delay_ticks,
-        policy=s.controller.policy,
-    )
-    if s.controller.name == "ilc":
-        result = run.run_learning(s.controller.trials)
-        log = result.logs[-1]
-        if log_path is not None:
-            log.save(log_path)
-        metrics = _flat(summarize(log)._asdict())
-        metrics["trial_rms_joint_error_rad"] = list(result.rms_joint_error_rad)
-        return ScenarioResult(log, metrics, result.logs)
-    log = run.run(log_path=log_path)
-    return ScenarioResult(log, _flat(summarize(log)._asdict()))
+    from roboctl.experiments.metrics import summarize
+    from roboctl.experiments.setup import build_setup
+
+    setup = build_setup(scenario)
+    result = setup.run(log_path=log_path)
+    metrics = summarize(result.log, setup.model).to_dict()
+    return ScenarioResult(result.log, metrics, result.trial_logs, setup.gain_values())
 
 
 # ----------------------------------------------------------------------------- internals
@@ -506,10 +553,6 @@ def run_scenario(scenario: Scenario, *, log_path: str | Path | None = None) -> S
 _SECTIONS = (
     "plant", "sensors", "environment", "reference", "estimator", "controller", "facts",
 )  # fmt: skip
-
-
-def _flat(values: Mapping[str, Any]) -> dict[str, float | list[float]]:
-    return {k: v for k, v in values.items() if v is not None}
 
 
 def _keys(cls: Any) -> list[str]:
@@ -583,16 +626,18 @@ def _convert(hint: Any, raw: Any, path: str, problems: list[str]) -> Any:
         if not isinstance(raw, Mapping):
             problems.append(f"{path}: expected a table of name = number, got {raw!r}")
             return _INVALID
-        gains: dict[str, float | list[float]] = {}
+        gains: dict[str, float | list[float] | list[list[float]]] = {}
         for name, value in raw.items():
             if _is_number(value):
                 gains[str(name)] = float(value)
             elif isinstance(value, list) and value and all(_is_number(v) for v in value):
                 gains[str(name)] = [float(v) for v in value]  # one value per joint
+            elif _is_matrix(value):
+                gains[str(name)] = [[float(v) for v in row] for row in value]
             else:
                 problems.append(
-                    f"{path}.{name}: expected a number or a list of numbers (one per joint), "
-                    f"got {value!r}"
+                    f"{path}.{name}: expected a number, a list of numbers (one per joint) or a "
+                    f"matrix (a list of equal-length lists), got {value!r}"
                 )
         return gains
     if hint is bool:
@@ -623,6 +668,15 @@ _UnionType = type(int | str)
 
 def _is_number(value: Any) -> bool:
     return isinstance(value, int | float) and not isinstance(value, bool) and math.isfinite(value)
+
+
+def _is_matrix(value: Any) -> bool:
+    return (
+        isinstance(value, list)
+        and bool(value)
+        and all(isinstance(row, list) and row and all(_is_number(v) for v in row) for row in value)
+        and len({len(row) for row in value}) == 1
+    )
 
 
 def _positive(path: str, settings: object, *names: str) -> list[str]:

@@ -32,7 +32,7 @@ class SweepPoint(NamedTuple):
     @property
     def controller(self) -> str:
         """Registered name of the point's controller (the summary groups by it)."""
-        return self.scenario.controller.name
+        return self.scenario.law
 
 
 def run_id(overrides: Mapping[str, Any]) -> str:

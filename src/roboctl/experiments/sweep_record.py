@@ -7,10 +7,11 @@ import math
 from collections.abc import Mapping
 from typing import Any, NamedTuple
 
-#: Metric keys measured on the wall clock (controller compute time per tick, real-time factor):
-#: they change from run to run of the same scenario with the machine's load, so determinism
-#: checks (resume, backends) leave them out. Every other metric is a function of the scenario.
-WALL_CLOCK_METRIC_PREFIXES = ("compute_us_", "compute_time_", "realtime_factor")
+#: Metric keys measured on the wall clock (controller compute time per tick and the overruns
+#: it causes, real-time factor): they change from run to run of the same scenario with the
+#: machine's load, so determinism checks (resume, backends) leave them out. Every other
+#: metric is a function of the scenario.
+WALL_CLOCK_METRIC_PREFIXES = ("compute_", "realtime_factor")
 
 
 class RunRecord(NamedTuple):

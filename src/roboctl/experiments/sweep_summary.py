@@ -1,5 +1,10 @@
 """The robustness picture of a sweep: quantiles of every metric, per controller.
 
+A run record's metrics are ``summarize(log, model).to_dict()``: the names of
+:class:`~roboctl.experiments.metrics.Metrics`, labelled in the table by
+:data:`~roboctl.experiments.metrics.METRIC_LABELS`. Flags (``compute_exceeds_period``) are not
+quantiled; counts are, as numbers.
+
 Quantiles are order statistics (numpy's ``inverted_cdf``: the smallest value with at least
 that fraction of runs at or below it), not interpolations, so they are values some run
 actually had and an infinite metric (an unsettled run) stays infinite instead of turning NaN.
@@ -16,6 +21,7 @@ import numpy as np
 from rich.markup import escape
 from rich.table import Table
 
+from roboctl.experiments.metrics import METRIC_LABELS
 from roboctl.experiments.sweep_record import RunRecord
 
 #: The quantiles reported [fraction of runs]: min, p5, median, p95, max.
@@ -27,7 +33,8 @@ class MetricQuantiles(NamedTuple):
 
     Attributes:
         controller: Registered controller name.
-        metric: Metric key (unit in its name).
+        metric: Metric name (a :class:`~roboctl.experiments.metrics.Metrics` field, unit in
+            its name; or another key the run reported, e.g. a per-trial figure).
         runs: Runs that reported this metric.
         minimum: Smallest value.
         p5: 5th percentile.
@@ -101,7 +108,8 @@ class SweepSummary:
 
     def table(self, title: str = "sweep: metric quantiles per controller") -> Table:
         """A rich table: per controller (with its run and failure counts), p5 / p50 / p95 of
-        each metric (min and max are in :meth:`to_dict`; the table fits 80 columns)."""
+        each metric by its label (min and max are in :meth:`to_dict`; the table fits 80
+        columns)."""
         table = Table(title=title)
         table.add_column("controller", overflow="fold")
         table.add_column("metric", no_wrap=True)
@@ -117,7 +125,8 @@ class SweepSummary:
             for i, row in enumerate(rows):
                 table.add_row(
                     escape(label) if i == 0 else "",
-                    escape(row.metric),  # "[rad]"-like text would otherwise be read as markup
+                    # "[rad]" in a label would otherwise be read as markup.
+                    escape(METRIC_LABELS.get(row.metric, row.metric)),
                     *(_number(x) for x in (row.p5, row.p50, row.p95)),
                     end_section=i == len(rows) - 1,
                 )

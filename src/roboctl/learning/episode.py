@@ -11,7 +11,6 @@ from roboctl.learning.task_kind import TaskKind
 from roboctl.models.robot_model import RobotModel
 from roboctl.trajectories.setpoint import Setpoint
 from roboctl.trajectories.sinusoid import SinusoidTrajectory
-from roboctl.trajectories.trajectory import Trajectory
 from roboctl.types import FloatArray
 
 #: Half-width [rad] of the start box around home for reach episodes.
@@ -26,12 +25,12 @@ class Episode(NamedTuple):
     """One episode's task.
 
     Attributes:
-        trajectory: The joint reference.
+        trajectory: The joint reference (a setpoint to reach, or a sinusoid to track).
         q0: Start joint positions [rad].
         v0: Start joint velocities [rad/s].
     """
 
-    trajectory: Trajectory
+    trajectory: Setpoint | SinusoidTrajectory
     q0: FloatArray
     v0: FloatArray
 

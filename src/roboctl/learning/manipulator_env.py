@@ -1,4 +1,5 @@
-"""ManipulatorEnv: a Gymnasium environment over a roboctl rigid-body plant."""
+"""ManipulatorEnv: a Gymnasium environment over a roboctl rigid-body plant, stepped by the
+engine one tick at a time."""
 
 from __future__ import annotations
 
@@ -11,12 +12,21 @@ from numpy.typing import NDArray
 from roboctl.errors import SimulationDiverged
 from roboctl.learning.env_config import EnvConfig
 from roboctl.learning.episode import Episode
+from roboctl.learning.held_action_layer import HeldActionLayer
 from roboctl.learning.plant_parameters import PlantParameters
 from roboctl.learning.policy_interface import OBSERVATION_BOUND, PolicyInterface
-from roboctl.models.builtin import load_robot
-from roboctl.plants.plant import Plant
-from roboctl.trajectories.trajectory import Trajectory
-from roboctl.types import Reference, RobotState, SensorReading
+from roboctl.models.builtin import load_robot, robot_description
+from roboctl.plants.plant import SimulatedPlant
+from roboctl.runtime.executor import (
+    EngineRun,
+    LayerRole,
+    MultiRateExecutor,
+    ScheduledLayer,
+    TrajectoryLayer,
+)
+from roboctl.trajectories.setpoint import Setpoint
+from roboctl.trajectories.sinusoid import SinusoidTrajectory
+from roboctl.types import JointReference, RobotState, SensorReading
 
 Observation = NDArray[np.float32]
 Action = NDArray[np.float32]
@@ -28,11 +38,14 @@ REWARD_TIME_UNIT = 0.01
 class ManipulatorEnv(gym.Env[Observation, Action]):
     """Reach a joint target or track a joint trajectory with torques (or residual torques).
 
-    One step is one control period: the action is turned into joint torques (see
-    :class:`PolicyInterface`), held for ``config.substeps`` plant steps, and the plant's
-    sensor readings become the next observation. The controller's model is the nominal
-    robot; the plant is ``config.plant`` (an unknown payload, friction, ...), or a fresh
-    draw from ``config.randomization`` at every reset.
+    One step is one control period, one tick of the engine
+    (:class:`~roboctl.runtime.executor.MultiRateExecutor`, started at every reset): its motion
+    layer samples the episode's reference, its servo layer (:class:`HeldActionLayer`) turns
+    the action into joint torques (see :class:`PolicyInterface`), held for
+    ``config.substeps`` plant steps, and the plant's sensor readings become the next
+    observation: the same loop as every other run of the engine. The controller's model is
+    the nominal robot; the plant is ``config.plant`` (an unknown payload, friction, ...), or
+    a fresh draw from ``config.randomization`` at every reset.
 
     Reward, per step: ``r = −(‖e / σ_e‖² + c ‖u‖²) · Δt / Δt₀``, with ``e = q_ref − q`` the
     true joint error [rad] after the step, ``u`` the clipped action and ``Δt₀ = 10 ms``.
@@ -65,17 +78,18 @@ class ManipulatorEnv(gym.Env[Observation, Action]):
             raise ValueError(f"ManipulatorEnv does not render; got render_mode={render_mode!r}")
         self.config = config if config is not None else EnvConfig()
         self.render_mode = render_mode
+        self._description = robot_description(self.config.robot)
         self.model = load_robot(self.config.robot)
         self.interface = PolicyInterface(self.config, self.model)
+        self.servo = HeldActionLayer(self.interface)
         n = self.model.dof
         self.observation_space = gym.spaces.Box(
             -OBSERVATION_BOUND, OBSERVATION_BOUND, (self.interface.observation_size,), np.float32
         )
         self.action_space = gym.spaces.Box(-1.0, 1.0, (n,), np.float32)
-        self._nominal_plant = self.config.plant.build(
-            self.model, timestep=self.config.plant_timestep
+        self.plant: SimulatedPlant = self.config.plant.build(
+            self._description, self.model, timestep=self.config.plant_timestep
         )
-        self.plant: Plant = self._nominal_plant
         self.plant_parameters: PlantParameters = self.config.plant
         limits = self.model.limits
         self._q_min, self._q_max, self._v_max = (
@@ -84,63 +98,86 @@ class ManipulatorEnv(gym.Env[Observation, Action]):
             limits.velocity_max,
         )
         dt = self.config.control_period
-        self._dt = dt
+        self._rate = 1.0 / dt
         self._reward_factor = dt / REWARD_TIME_UNIT
         self._inverse_error_scale = 1.0 / self.config.error_scale
         self._worst_cost_rate = n * (self.config.max_error / self.config.error_scale) ** 2
         self._worst_cost_rate += self.config.torque_weight * n
-        self._trajectory: Trajectory | None = None
+        self._trajectory: Setpoint | SinusoidTrajectory | None = None
+        self._run: EngineRun | None = None
         self._state: RobotState | None = None
-        self._ref: Reference | None = None
+        self._ref: JointReference | None = None
         self._ticks = 0
 
     def reset(
         self, *, seed: int | None = None, options: dict[str, Any] | None = None
     ) -> tuple[Observation, dict[str, Any]]:
-        """Draw a task (and a plant, when randomising) and return the first observation."""
+        """Draw a task (and a plant, when randomising), start the engine on them and return
+        the first observation."""
         super().reset(seed=seed)
         rng = self.np_random
         if self.config.randomization is not None:
             self.plant_parameters = self.config.randomization.sample(rng)
             self.plant = self.plant_parameters.build(
-                self.model, timestep=self.config.plant_timestep
+                self._description, self.model, timestep=self.config.plant_timestep
             )
         episode = Episode.sample(self.config, self.model, rng)
         self._trajectory = episode.trajectory
-        reading = self.plant.reset(episode.q0, episode.v0)
+        engine = MultiRateExecutor(
+            self.plant,
+            [
+                ScheduledLayer(LayerRole.MOTION, TrajectoryLayer(episode.trajectory), self._rate),
+                ScheduledLayer(LayerRole.SERVO, self.servo, self._rate),
+            ],
+        )
+        # Resets the plant to the episode's start and the servo layer (and its base law).
+        self._run = engine.start(
+            episode.q0, episode.v0, max_ticks=self.config.steps_per_episode, record_log=False
+        )
         self._ticks = 0
-        self._state = _state(reading)
+        self._state = _state(self._run.reading)
         self._ref = episode.trajectory.sample(0.0)
-        self.interface.reset(self._state)
         error = self._ref.q - self.plant.ground_truth().q
         return self.interface.observe(self._state, self._ref), _info(
             error, np.zeros(self.model.dof)
         )
 
     def step(self, action: Action) -> tuple[Observation, SupportsFloat, bool, bool, dict[str, Any]]:
-        """Apply ``action`` for one control period; see the class docstring for the reward."""
-        if self._state is None or self._ref is None or self._trajectory is None:
+        """Apply ``action`` for one control period (one engine tick); see the class docstring
+        for the reward.
+
+        Raises:
+            RuntimeError: Before the first ``reset()``, or past the episode's last step.
+        """
+        run, state, trajectory = self._run, self._state, self._trajectory
+        if run is None or state is None or trajectory is None:
             raise RuntimeError("call reset() before step()")
-        u = self.interface.clipped_action(action)
-        tau = self.interface.torque(u, self._state, self._ref)
+        if self._ticks >= self.config.steps_per_episode:
+            raise RuntimeError(
+                f"the episode ended after its {self.config.steps_per_episode} steps "
+                "(truncated); call reset() to start the next one"
+            )
+        servo = self.servo
+        servo.hold(action)
+        u = servo.action
         self._ticks += 1
-        t = self._ticks * self._dt
-        ref = self._trajectory.sample(t)
-        diverged = False
+        # The engine's own clock (tick / rate): the reference observed now is the one its
+        # motion layer hands the servo at the next tick.
+        t = self._ticks / self._rate
+        ref = trajectory.sample(t)
+        reading: SensorReading | None
         try:
-            reading = self.plant.step(tau, self.config.substeps)
+            reading = run.advance(1)
         except SimulationDiverged:
-            diverged = True
             reading = None
+        diverged = reading is None
+        truth = self.plant.ground_truth()
         if reading is None:
-            truth = self.plant.ground_truth()
             error = np.full(self.model.dof, self.config.max_error)
-            observation = self.interface.observe(self._state, ref)
         else:
-            truth = self.plant.ground_truth()
             error = ref.q - truth.q
-            self._state = _state(reading)
-            observation = self.interface.observe(self._state, ref)
+            state = self._state = _state(reading)
+        observation = self.interface.observe(state, ref)
         self._ref = ref
         scaled = error * self._inverse_error_scale
         cost = float(scaled @ scaled + self.config.torque_weight * (u @ u))
@@ -155,7 +192,7 @@ class ManipulatorEnv(gym.Env[Observation, Action]):
             remaining = max(self.config.episode_duration - t, 0.0)
             reward -= self._worst_cost_rate * remaining / REWARD_TIME_UNIT
         truncated = not terminated and self._ticks >= self.config.steps_per_episode
-        return observation, reward, terminated, truncated, _info(error, tau)
+        return observation, reward, terminated, truncated, _info(error, servo.tau)
 
 
 def _state(reading: SensorReading) -> RobotState:

@@ -6,11 +6,14 @@ from dataclasses import dataclass
 
 import numpy as np
 
+from roboctl.experiments.scenario import PlantKind
+from roboctl.experiments.setup import build_plant
+from roboctl.models.description import RobotDescription
 from roboctl.models.friction import ViscousCoulombFriction
-from roboctl.models.robot_model import Payload, RobotModel
-from roboctl.plants.delayed_plant import DelayedPlant, DelayStart
-from roboctl.plants.plant import Plant
-from roboctl.plants.rigid_body_plant import RigidBodyIntegrator, RigidBodyPlant
+from roboctl.models.robot_model import RobotModel
+from roboctl.plants.delayed_plant import DelayStart
+from roboctl.plants.plant import SimulatedPlant
+from roboctl.plants.rigid_body_plant import RigidBodyIntegrator
 from roboctl.plants.sensors import JointSensors
 
 
@@ -62,26 +65,22 @@ class PlantParameters:
         object.__setattr__(self, "delay_ticks", int(self.delay_ticks))
         object.__setattr__(self, "noise_seed", int(self.noise_seed))
 
-    def plant_model(self, model: RobotModel) -> RobotModel:
-        """The rigid-body model of this plant: ``model`` scaled and loaded (a copy)."""
-        if self.mass_scale == 1.0 and self.payload_mass == 0.0:
-            return model
-        payload = Payload(mass=self.payload_mass) if self.payload_mass > 0 else None
-        return model.perturbed(
-            mass_scale=self.mass_scale, inertia_scale=self.mass_scale, payload=payload
-        )
-
     def build(
         self,
+        description: RobotDescription,
         model: RobotModel,
         *,
         timestep: float = 1e-3,
         integrator: RigidBodyIntegrator = RigidBodyIntegrator.SEMI_IMPLICIT_EULER,
-    ) -> Plant:
-        """A :class:`RigidBodyPlant` of this plant (wrapped in a delay when ``delay_ticks``).
+    ) -> SimulatedPlant:
+        """This plant, built by :func:`~roboctl.experiments.setup.build_plant`: a rigid-body
+        plant of ``model`` scaled and loaded, with these friction and sensors, behind a delay
+        when ``delay_ticks`` (the drives start disabled: a policy must not learn to lean on a
+        phantom hold).
 
         Args:
-            model: The nominal model the parameters are relative to.
+            description: The robot ``model`` was built from.
+            model: The nominal model the parameters are relative to (not modified).
             timestep: Integration step [s].
             integrator: Integration scheme (semi-implicit Euler: 3-4× cheaper than RK4 and
                 energy-stable, which is what an RL sample budget wants).
@@ -97,14 +96,16 @@ class PlantParameters:
             velocity_noise_std=self.velocity_noise_std,
             seed=self.noise_seed,
         )
-        plant: Plant = RigidBodyPlant(
-            self.plant_model(model),
+        return build_plant(
+            description,
+            model,
+            kind=PlantKind.RIGID_BODY,
             timestep=timestep,
-            integrator=integrator,
             friction=friction,
+            mass_scale=self.mass_scale,
+            payload_kg=self.payload_mass,
             sensors=sensors,
+            delay_ticks=self.delay_ticks,
+            delay_start=DelayStart.ZERO_TORQUE,
+            integrator=integrator,
         )
-        if self.delay_ticks > 0:
-            # Drives start disabled: a policy must not learn to lean on a phantom hold.
-            plant = DelayedPlant(plant, self.delay_ticks, start=DelayStart.ZERO_TORQUE)
-        return plant

@@ -5,12 +5,12 @@ from __future__ import annotations
 import json
 from collections.abc import Callable
 from pathlib import Path
-from typing import ClassVar
 
 import numpy as np
 from numpy.typing import NDArray
 
 from roboctl.controllers.controller import Capability
+from roboctl.controllers.references import joint_reference
 from roboctl.learning.algorithm import Algorithm
 from roboctl.learning.env_config import EnvConfig
 from roboctl.learning.numpy_actor import NumpyActor
@@ -40,7 +40,7 @@ class PolicyController:
         interface: Observation and action map (holds the model and the base controller).
     """
 
-    requires: ClassVar[Capability] = Capability.MODEL
+    requires: Capability = Capability.MODEL | Capability.JOINT_REFERENCE
 
     def __init__(self, actor: Actor, interface: PolicyInterface) -> None:
         self.actor = actor
@@ -96,7 +96,8 @@ class PolicyController:
         self.interface.reset(state)
 
     def compute(self, state: RobotState, ref: Reference) -> TorqueCommand:
-        """Joint torques [N·m]."""
+        """Joint torques [N·m]; MissingJointReference for anything but a JointReference."""
+        ref = joint_reference(ref, "PolicyController")
         interface = self.interface
         u = interface.clipped_action(self.actor(interface.observe(state, ref)))
         return TorqueCommand(interface.torque(u, state, ref))

@@ -9,13 +9,12 @@ from numpy.typing import NDArray
 from roboctl.controllers.gains import PDGains
 from roboctl.controllers.joint.computed_torque import (
     ComputedTorqueController,
-    ComputedTorqueGains,
 )
 from roboctl.controllers.joint.pd_gravity import PDGravityController
 from roboctl.learning.action_mode import ActionMode
 from roboctl.learning.env_config import EnvConfig
 from roboctl.models.robot_model import RobotModel
-from roboctl.types import FloatArray, Reference, RobotState
+from roboctl.types import FloatArray, JointReference, RobotState
 
 #: Observation entries are clipped to ±this after scaling: bounded, and large errors saturate.
 OBSERVATION_BOUND = 10.0
@@ -69,7 +68,7 @@ class PolicyInterface:
             gains = PDGains.critically_damped(model, natural_frequency=config.natural_frequency)
             self.base = PDGravityController(model, gains)
         elif config.action_mode is ActionMode.RESIDUAL_COMPUTED_TORQUE:
-            ct_gains = ComputedTorqueGains.from_natural_frequency(config.natural_frequency)
+            ct_gains = PDGains.from_natural_frequency(config.natural_frequency)
             self.base = ComputedTorqueController(model, ct_gains)
         scales = (
             _POSITION_SCALE,
@@ -101,7 +100,7 @@ class PolicyInterface:
         if self.base is not None:
             self.base.reset(state)
 
-    def observe(self, state: RobotState, ref: Reference) -> NDArray[np.float32]:
+    def observe(self, state: RobotState, ref: JointReference) -> NDArray[np.float32]:
         """The observation [-] of ``state`` against ``ref``."""
         n, buffer = self._n, self._buffer
         buffer[:n] = state.q - self._home
@@ -120,7 +119,7 @@ class PolicyInterface:
         clipped: FloatArray = np.minimum(np.maximum(u, -1.0), 1.0)
         return clipped
 
-    def torque(self, u: FloatArray, state: RobotState, ref: Reference) -> FloatArray:
+    def torque(self, u: FloatArray, state: RobotState, ref: JointReference) -> FloatArray:
         """Joint torques [N·m] for the clipped action ``u``."""
         tau = u * self.action_torque_scale
         if self.base is not None:

@@ -10,7 +10,7 @@ from typing import NamedTuple
 import numpy as np
 
 from roboctl.controllers.controller import Controller
-from roboctl.experiments.metrics import RunSummary, summarize
+from roboctl.experiments.metrics import Metrics, summarize
 from roboctl.learning.algorithm import Algorithm
 from roboctl.learning.domain_randomization import DomainRandomization
 from roboctl.learning.env_config import EnvConfig
@@ -19,7 +19,7 @@ from roboctl.learning.plant_parameters import PlantParameters
 from roboctl.learning.policy_controller import PolicyController
 from roboctl.learning.registration import env_config
 from roboctl.learning.training import train
-from roboctl.models.builtin import load_robot
+from roboctl.models.builtin import load_robot, robot_description
 from roboctl.runtime.simulate import simulate
 
 #: The held-out "real" robot: heavier, loaded, with friction, one tick of latency and noisy
@@ -46,13 +46,13 @@ class PolicyEvaluation(NamedTuple):
         rms_joint_error_rad: Mean over episodes of the RMS joint error [rad].
         max_joint_error_rad: Largest joint error of any episode [rad].
         max_abs_torque_nm: Largest applied torque of any episode [N·m].
-        summaries: Each episode's :class:`RunSummary`.
+        metrics: Each episode's :class:`~roboctl.experiments.metrics.Metrics`.
     """
 
     rms_joint_error_rad: float
     max_joint_error_rad: float
     max_abs_torque_nm: float
-    summaries: tuple[RunSummary, ...]
+    metrics: tuple[Metrics, ...]
 
 
 class SimToRealComparison(NamedTuple):
@@ -111,13 +111,14 @@ def evaluate_policy(
     """
     if episodes < 1:
         raise ValueError(f"episodes must be positive, got {episodes}")
+    description = robot_description(config.robot)
     model = load_robot(config.robot)
     rng = np.random.default_rng(seed)
-    summaries = []
+    metrics = []
     for _ in range(episodes):
         episode = Episode.sample(config, model, rng)
         log = simulate(
-            plant.build(model, timestep=config.plant_timestep),
+            plant.build(description, model, timestep=config.plant_timestep),
             controller,
             episode.trajectory,
             duration=config.episode_duration,
@@ -125,13 +126,24 @@ def evaluate_policy(
             q0=episode.q0,
             v0=episode.v0,
         )
-        summaries.append(summarize(log))
+        metrics.append(summarize(log, model))
     return PolicyEvaluation(
-        rms_joint_error_rad=float(np.mean([s.rms_joint_error_rad for s in summaries])),
-        max_joint_error_rad=max(s.max_joint_error_rad for s in summaries),
-        max_abs_torque_nm=max(s.max_abs_torque_nm for s in summaries),
-        summaries=tuple(summaries),
+        rms_joint_error_rad=float(
+            np.mean([_joint_metric(m.rms_joint_error_rad, "RMS joint error") for m in metrics])
+        ),
+        max_joint_error_rad=max(
+            _joint_metric(m.max_joint_error_rad, "largest joint error") for m in metrics
+        ),
+        max_abs_torque_nm=max(m.max_abs_torque_nm for m in metrics),
+        metrics=tuple(metrics),
     )
+
+
+def _joint_metric(value: float | None, name: str) -> float:
+    # Every episode tracks a joint reference, so summarize() always gives its joint metrics.
+    if value is None:
+        raise RuntimeError(f"the evaluation run has no {name}: it did not track a joint reference")
+    return value
 
 
 def compare_domain_randomization(

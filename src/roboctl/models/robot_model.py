@@ -407,26 +407,20 @@ class DynamicsTerms:
         """Operational-space terms of ``frame`` (default: the tool).
 
         ``Λ⁻¹ = J M⁻¹ Jᵀ`` is inverted exactly while its smallest eigenvalue stays above
-        ``singular_threshold``; below it, damping ``λ² = max_damping (1 − (σ/threshold)²)``
-        grows smoothly (Chiaverini's variable damping), so ``Λ`` stays bounded at a singularity.
+        ``singular_threshold``; below it, Chiaverini's variable damping (:func:`damped_inverse`)
+        grows smoothly, so ``Λ`` stays bounded at a singularity.
 
         Args:
             frame: Task frame name.
             singular_threshold: Eigenvalue of ``Λ⁻¹`` [1/kg] below which damping starts.
-            max_damping: Damping ``λ²`` [1/kg] reached at an exact singularity.
+            max_damping: Damping ``λ²`` [1/kg²] reached at an exact singularity.
         """
         fid = self._robot._frame(frame)
         key = (fid, singular_threshold, max_damping)
         if key not in self._osc:
             J = self.frame_jacobian_world(frame)
             Minv_JT = self.solve_mass(J.T)
-            Lambda_inv = J @ Minv_JT
-            eigvals, eigvecs = np.linalg.eigh(Lambda_inv)
-            smallest = float(eigvals[0])
-            damping = 0.0
-            if smallest < singular_threshold:
-                damping = max_damping * (1.0 - (max(smallest, 0.0) / singular_threshold) ** 2)
-            inv = eigvals / (eigvals**2 + damping) if damping > 0 else 1.0 / eigvals
+            inv, eigvecs, damping = damped_inverse(J @ Minv_JT, singular_threshold, max_damping)
             Lambda = (eigvecs * inv) @ eigvecs.T
             J_bar = Minv_JT @ Lambda
             coriolis = self.h - self.g
@@ -434,6 +428,37 @@ class DynamicsTerms:
             p = J_bar.T @ self.g
             self._osc[key] = OperationalSpaceTerms(Lambda, mu, p, J, J_bar, damping)
         return self._osc[key]
+
+
+def damped_inverse(
+    Lambda_inv: FloatArray, singular_threshold: float, max_damping: float
+) -> tuple[FloatArray, FloatArray, float]:
+    """The inverse of ``Λ⁻¹ = J M⁻¹ Jᵀ`` in its eigenbasis, with Chiaverini's variable damping.
+
+    With ``σ`` the smallest eigenvalue of ``Λ⁻¹`` (floored at 0), the damping is
+    ``λ² = max_damping (1 − (σ/singular_threshold)²)`` below the threshold and 0 above it, so it
+    grows smoothly from 0 to ``max_damping`` as the frame approaches a singularity, and each
+    eigenvalue ``s`` is inverted as ``s / (s² + λ²)`` (exactly ``1/s`` when undamped): the
+    inverse stays bounded by ``1 / (2λ)`` at a singularity. The one place this formula lives;
+    every law that inverts ``Λ⁻¹`` uses it.
+
+    Args:
+        Lambda_inv: Symmetric positive semi-definite (m, m) matrix [1/kg, ...].
+        singular_threshold: Eigenvalue [1/kg] below which damping starts, positive.
+        max_damping: Damping ``λ²`` [1/kg²] reached at an exact singularity.
+
+    Returns:
+        ``(inverse, vectors, damping)``: the damped inverse eigenvalues (m,), the orthonormal
+        eigenvectors as columns (m, m), and ``λ²`` (0 away from singularities); the damped
+        inverse is ``vectors @ diag(inverse) @ vectors.T``.
+    """
+    eigenvalues, vectors = np.linalg.eigh(Lambda_inv)
+    smallest = max(float(eigenvalues[0]), 0.0)
+    if smallest >= singular_threshold:
+        return 1.0 / eigenvalues, vectors, 0.0
+    damping = max_damping * (1.0 - (smallest / singular_threshold) ** 2)
+    inverse: FloatArray = eigenvalues / (eigenvalues**2 + damping)
+    return inverse, vectors, damping
 
 
 def _symmetric(upper: FloatArray) -> FloatArray:

@@ -8,7 +8,8 @@ from collections import deque
 import numpy as np
 
 from roboctl._validation import ArrayLike, as_vector
-from roboctl.plants.plant import Plant
+from roboctl.capability import Capability
+from roboctl.plants.plant import SimulatedPlant
 from roboctl.types import FloatArray, RobotState, SensorReading
 
 
@@ -35,7 +36,11 @@ class DelayedPlant:
     """
 
     def __init__(
-        self, plant: Plant, delay_ticks: int, *, start: DelayStart = DelayStart.FIRST_COMMAND
+        self,
+        plant: SimulatedPlant,
+        delay_ticks: int,
+        *,
+        start: DelayStart = DelayStart.FIRST_COMMAND,
     ) -> None:
         if isinstance(delay_ticks, bool) or not isinstance(delay_ticks, int | np.integer):
             raise ValueError(f"delay_ticks must be a non-negative integer, got {delay_ticks!r}")
@@ -62,9 +67,9 @@ class DelayedPlant:
         return self.plant.time
 
     @property
-    def measures_wrench(self) -> bool:
-        """Whether readings carry a tool wrench."""
-        return self.plant.measures_wrench
+    def provides(self) -> Capability:
+        """What the wrapped plant's sensors provide."""
+        return self.plant.provides
 
     def reset(self, q: ArrayLike, v: ArrayLike | None = None) -> SensorReading:
         """Reset the wrapped plant and drop every command in flight."""

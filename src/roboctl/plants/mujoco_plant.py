@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import enum
+import math
 from collections.abc import Sequence
 
 import mujoco
@@ -10,7 +11,8 @@ import numpy as np
 import pinocchio as pin
 
 from roboctl._validation import ArrayLike, as_vector
-from roboctl.errors import RobotDescriptionError, SimulationDiverged
+from roboctl.capability import Capability
+from roboctl.errors import NonFiniteValue, RobotDescriptionError, SimulationDiverged
 from roboctl.models.description import RobotDescription
 from roboctl.models.friction import JointFriction, ViscousCoulombFriction
 from roboctl.models.robot_model import Payload
@@ -19,6 +21,11 @@ from roboctl.plants.force_sensor import ForceTorqueSensor
 from roboctl.plants.plant import MAX_PLAUSIBLE_SPEED
 from roboctl.plants.sensors import JointSensors
 from roboctl.types import FloatArray, RobotState, SensorReading
+
+#: Bound once: a module attribute lookup per step shows at 10 kHz.
+_mj_step = mujoco.mj_step
+#: ``‖q̇‖²`` [rad²/s²] past which a simulation has blown up (any joint past the plausible speed).
+_MAX_SPEED_SQUARED = MAX_PLAUSIBLE_SPEED**2
 
 
 class MujocoIntegrator(enum.Enum):
@@ -102,6 +109,8 @@ class MujocoPlant:
         self.torque_max: FloatArray = (
             torque_max if apply_torque_limits else np.full(self._dof, np.inf)
         )
+        self._torque_min: FloatArray = -self.torque_max
+        self._shape = (self._dof,)
         self._explicit_friction: JointFriction | None = None
         if friction is not None:
             if friction.dof != self._dof:
@@ -177,15 +186,20 @@ class MujocoPlant:
 
     def step(self, tau: ArrayLike, substeps: int = 1) -> SensorReading:
         """Hold joint torques ``tau`` [N·m] (clipped to the limits) for ``substeps`` steps."""
-        tau = as_vector("tau", tau, self._dof)
+        if type(tau) is not np.ndarray or tau.shape != self._shape or tau.dtype != np.float64:
+            tau = as_vector("tau", tau, self._dof)
+        # One dot product catches NaN and infinities (the exact check runs only then, so
+        # huge-but-finite torques are clipped rather than refused).
+        elif not math.isfinite(np.dot(tau, tau)) and not np.isfinite(tau).all():
+            raise NonFiniteValue("tau", tau)
         # np.minimum/maximum: np.clip is several times slower on short vectors.
-        tau = np.minimum(np.maximum(tau, -self.torque_max), self.torque_max)
+        tau = np.minimum(np.maximum(tau, self._torque_min), self.torque_max)
         m, d, qvel = self._model, self._data, self._qvel
         warnings_before = self._bad_qacc.number
         interacting = self._wrench is not None or bool(self.environment)
         if self._explicit_friction is None and not interacting:
             self._qfrc_applied[:] = tau
-            mujoco.mj_step(m, d, substeps)
+            _mj_step(m, d, substeps)
         else:
             for _ in range(substeps):
                 if self._explicit_friction is None:
@@ -199,8 +213,8 @@ class MujocoPlant:
         if self._bad_qacc.number != warnings_before:
             # MuJoCo has already reset the data; report the state before the failed step.
             raise SimulationDiverged("MuJoCo bad qacc", d.time, self._q, self._v)
-        # One comparison catches NaN too (NaN < x is False).
-        if not np.abs(qvel).max() < MAX_PLAUSIBLE_SPEED:
+        # One dot product and one comparison catch NaN too (NaN < x is False).
+        if not np.dot(qvel, qvel) < _MAX_SPEED_SQUARED:
             raise SimulationDiverged("non-finite or runaway velocity", d.time, d.qpos, qvel)
         return self._read()
 
@@ -235,9 +249,9 @@ class MujocoPlant:
         self._tool_wrench = np.zeros(6)
 
     @property
-    def measures_wrench(self) -> bool:
-        """Whether readings carry a tool wrench (a force sensor is fitted)."""
-        return self.force_sensor is not None
+    def provides(self) -> Capability:
+        """``FT_SENSOR`` when a force sensor is fitted (readings carry the tool wrench)."""
+        return Capability.FT_SENSOR if self.force_sensor is not None else Capability.NONE
 
     def tool_wrench(self) -> FloatArray:
         """True wrench [N, N·m] on the tool over the last step (contact plus any external

@@ -1,10 +1,12 @@
-"""The Plant protocol: the robot as it really is, or a simulator of it."""
+"""The robot boundary: the Plant protocol (what the engine drives — a simulator, or a robot
+behind a link) and SimulatedPlant (a plant that also knows the exact state)."""
 
 from __future__ import annotations
 
 from typing import Protocol, runtime_checkable
 
 from roboctl._validation import ArrayLike
+from roboctl.capability import Capability
 from roboctl.types import FloatArray, RobotState, SensorReading
 
 #: A joint speed [rad/s] no arm reaches; beyond it a simulation has blown up.
@@ -16,7 +18,11 @@ class Plant(Protocol):
     """Takes joint torques, gives sensor readings. Never exposes simulator handles.
 
     A plant advances in steps of ``timestep``; a control period spans an integer number of
-    them (``step(tau, substeps)`` holds ``tau`` for all of them).
+    them (``step(tau, substeps)`` holds ``tau`` for all of them). The arrays in a reading are
+    fresh each step and never written to afterwards, so a log may keep them. A robot behind a
+    link (:class:`~roboctl.runtime.udp_link.UdpRobotLink`) is a Plant too: it keeps its own
+    clock, and ``step`` raises :class:`~roboctl.errors.CommunicationFault` when the robot is
+    lost.
     """
 
     @property
@@ -26,17 +32,13 @@ class Plant(Protocol):
 
     @property
     def timestep(self) -> float:
-        """Integration step [s]."""
+        """Step [s] of ``step``; a control period spans an integer number of them."""
         ...
 
     @property
-    def time(self) -> float:
-        """Current simulated time [s]."""
-        ...
-
-    @property
-    def measures_wrench(self) -> bool:
-        """Whether readings carry a tool wrench (``SensorReading.wrench``)."""
+    def provides(self) -> Capability:
+        """What the plant's sensors give the controller: ``FT_SENSOR`` when readings carry a
+        tool wrench (``SensorReading.wrench``), else ``NONE``."""
         ...
 
     def reset(self, q: ArrayLike, v: ArrayLike | None = None) -> SensorReading:
@@ -51,14 +53,26 @@ class Plant(Protocol):
             DimensionMismatch: If ``tau`` has the wrong length.
             NonFiniteValue: If ``tau`` contains NaN or infinities (nothing is applied).
             SimulationDiverged: If the state becomes non-finite or unstable.
+            CommunicationFault: If a remote robot is lost.
         """
+        ...
+
+
+@runtime_checkable
+class SimulatedPlant(Plant, Protocol):
+    """A plant that knows the exact state — for tests, metrics and the log, never for
+    controllers."""
+
+    @property
+    def time(self) -> float:
+        """Current simulated time [s]."""
         ...
 
     def tool_wrench(self) -> FloatArray:
         """True wrench on the tool over the last step [N, N·m] (contact and external), world
-        axes, linear first; zero for plants without interaction (tests and metrics only)."""
+        axes, linear first; zero for plants without interaction."""
         ...
 
     def ground_truth(self) -> RobotState:
-        """The exact state, for tests and metrics; controllers never see it."""
+        """The exact state (arrays never written to afterwards)."""
         ...

@@ -8,6 +8,7 @@ import numpy as np
 import pinocchio as pin
 
 from roboctl._validation import ArrayLike, as_vector
+from roboctl.capability import Capability
 from roboctl.errors import SimulationDiverged
 from roboctl.models.friction import JointFriction
 from roboctl.models.robot_model import RobotModel
@@ -89,9 +90,9 @@ class RigidBodyPlant:
         return self._t
 
     @property
-    def measures_wrench(self) -> bool:
-        """False: the rigid-body plant has no contact and no force sensor."""
-        return False
+    def provides(self) -> Capability:
+        """``NONE``: the rigid-body plant has no contact and no force sensor."""
+        return Capability.NONE
 
     def reset(self, q: ArrayLike, v: ArrayLike | None = None) -> SensorReading:
         """Reset to ``(q [rad], v [rad/s])`` at time 0 and re-seed the sensor noise."""

@@ -1,5 +1,6 @@
-"""MultiRateExecutor: planning, motion, force and joint-servo layers, each at its own rate,
-driving one plant, in simulated time or in wall-clock real time with deadline statistics.
+"""The engine: the one closed loop of roboctl. Planning, motion, force and joint-servo layers,
+each at its own rate, drive one plant — in simulated time, in wall-clock real time, against a
+robot behind a link, or one Gymnasium step at a time.
 
 **Schedule.** The base tick runs at the fastest layer's rate, which must be the servo's; every
 other rate must divide it into a whole number of base ticks (``base / rate`` an integer), else
@@ -8,10 +9,12 @@ construction fails with a ValueError listing rates that work. Layer ``i`` with d
 ``t_k = k / base_rate`` [s] in simulated time, and at wall-clock deadline
 ``start + t_k`` in real time.
 
-**Order within a tick.** Layers that are due run slower first, in :class:`LayerRole` order —
-planning → motion → force → servo — so a faster layer always sees the output its slower
-neighbour produced in the same tick. Then the servo layer's :class:`TorqueCommand` is held on
-the plant for one base period (``plant.step(tau, substeps)``).
+**Order within a tick.** The estimator folds in the latest sensor reading; then the layers
+that are due run slower first, in :class:`LayerRole` order — planning → motion → force →
+servo — so a faster layer always sees the output its slower neighbour produced in the same
+tick. Then the servo layer's :class:`TorqueCommand` is held on the plant for one base period
+(``plant.step(tau, substeps)``) and the recorder writes the tick's row of the
+:class:`~roboctl.runtime.run_log.RunLog`.
 
 **Hand-over.** Each layer receives, besides the robot state, the output of the next slower
 layer present (its *upstream*), handed over as the layer's :class:`Handover` says:
@@ -23,14 +26,21 @@ layer present (its *upstream*), handed over as the layer's :class:`Handover` say
   ``lead_s`` equal to its period cancels it (then the ramp passes through the trajectory's
   samples exactly). Before the upstream's second output, the first is held.
 
-**Real time and overruns.** With :class:`RealTimeOptions`, the executor waits for each tick's
-deadline with the chosen :class:`PacingStrategy`. When a tick ends after the next tick's
-deadline, the executor *skips* every tick whose deadline has passed rather than running them
-late to catch up, counts them as deadline misses, and holds the last torque on the plant over
-the skipped ticks (what a robot's drive does when no new command arrives). A slower layer
-whose release fell in the skipped ticks runs once at the next tick that is executed.
+**Modes.** :meth:`MultiRateExecutor.run` covers a whole run; :meth:`MultiRateExecutor.start`
+returns an :class:`EngineRun` that advances a given number of ticks at a time (what a
+Gymnasium step does: one engine tick per environment step). Simulated time runs as fast as
+possible; with :class:`RealTimeOptions` each tick waits for its wall-clock deadline. A robot
+behind a link (:class:`~roboctl.runtime.udp_link.UdpRobotLink`) is a plant like any other: it
+keeps its own clock, and a :class:`~roboctl.errors.CommunicationFault` from it ends the run,
+tripping the servo's safety layer when there is one.
 
-``simulate(plant, controller, trajectory)`` is the special case of one :class:`TrajectoryLayer`
+**Real time and overruns.** When a tick ends after the next tick's deadline, the engine
+*skips* every tick whose deadline has passed rather than running them late to catch up, counts
+them as deadline misses, and holds the last torque on the plant over the skipped ticks (what
+a robot's drive does when no new command arrives). A slower layer whose release fell in the
+skipped ticks runs once at the next tick that is executed.
+
+:func:`~roboctl.runtime.simulate.simulate` is the special case of one :class:`TrajectoryLayer`
 (motion) and one :class:`ControllerLayer` (servo) at the control rate, in simulated time.
 """
 
@@ -40,41 +50,46 @@ import enum
 import logging
 import math
 import time
-from collections.abc import Callable, Sequence
+from collections.abc import Callable, Mapping, Sequence
 from dataclasses import dataclass
-from typing import Any, NamedTuple, Protocol, cast, runtime_checkable
+from typing import Any, NamedTuple, Protocol, runtime_checkable
 
 import numpy as np
 import pinocchio as pin
 
 from roboctl._validation import ArrayLike
-from roboctl.controllers.controller import Capability, Controller
-from roboctl.errors import DimensionMismatch, RoboctlError
+from roboctl.controllers.controller import (
+    Capability,
+    Controller,
+    PeriodBound,
+    ReportsDiagnostics,
+    describe_missing,
+)
+from roboctl.errors import CapabilityMissing, CommunicationFault, DimensionMismatch
 from roboctl.estimators.estimator import Estimator
+from roboctl.plants.plant import Plant, SimulatedPlant
 from roboctl.runtime.pacing import (
     AppliedRealTime,
     Pacer,
-    PacingStrategy,
     RealTimeOptions,
     real_time_process,
 )
 from roboctl.runtime.run_log import RunLog
-from roboctl.runtime.simulate import substeps_per_tick
 from roboctl.runtime.timing import TimingRecorder, TimingStatistics
 from roboctl.trajectories.trajectory import Trajectory
 from roboctl.types import (
-    CartesianReference,
     FloatArray,
-    Reference,
+    JointReference,
     RobotState,
     SensorReading,
+    TaskReference,
     TorqueCommand,
 )
 
 logger = logging.getLogger(__name__)
 
-#: Relative tolerance when checking that a rate divides the base rate, or a duration spans a
-#: whole number of base ticks.
+#: Relative tolerance when checking that a rate divides the base rate, that a duration spans a
+#: whole number of base ticks, or that a period is a multiple of the plant step.
 _RATIO_TOLERANCE = 1e-9
 
 
@@ -110,17 +125,21 @@ class Handover(enum.Enum):
     """A ramp from the upstream's previous output to its latest, over one upstream period."""
 
 
-class LayerInputs(NamedTuple):
-    """What a layer gets on each update.
-
-    Attributes:
-        state: The robot state at this tick (the estimator's output, or the sensor readings).
-        upstream: The next slower layer's output, handed over per the layer's
-            :class:`Handover`; ``None`` for the slowest layer.
-    """
-
-    state: RobotState
-    upstream: Any
+def substeps_per_tick(control_period: float, plant_timestep: float) -> int:
+    """Plant steps per control tick; ValueError unless the ratio is a positive integer."""
+    if not (math.isfinite(control_period) and control_period > 0):
+        raise ValueError(
+            f"control_period must be a positive number of seconds, got {control_period}"
+        )
+    ratio = control_period / plant_timestep
+    substeps = round(ratio)
+    if substeps < 1 or abs(ratio - substeps) > _RATIO_TOLERANCE * ratio:
+        raise ValueError(
+            f"control_period {control_period} s is not an integer multiple of the plant "
+            f"timestep {plant_timestep} s (ratio {ratio:.6g}); choose e.g. "
+            f"{max(substeps, 1) * plant_timestep:g} s"
+        )
+    return substeps
 
 
 @runtime_checkable
@@ -129,45 +148,22 @@ class Layer(Protocol):
 
     ``reset`` is called once before the first tick of a run; ``update`` once per release of
     the layer. The servo layer's ``update`` returns a :class:`TorqueCommand`; other layers
-    return whatever their downstream layer expects (a :class:`Reference` for a controller).
-    Linear hand-over needs outputs that can be interpolated: a Reference, a TorqueCommand, a
-    float array or a float.
+    return whatever their downstream layer expects (a reference for a controller). Linear
+    hand-over needs outputs that can be interpolated: a reference, a TorqueCommand, a float
+    array or a float.
+
+    A layer may also declare ``dof`` (checked against the plant's), ``requires`` (what it
+    needs, a :class:`Capability`) and ``provides`` (what it gives the layers below it, e.g.
+    a trajectory's ``JOINT_REFERENCE``).
     """
 
     def reset(self, state: RobotState) -> None:
         """Clear internal memory before a run starting at ``state``."""
         ...
 
-    def update(self, t: float, inputs: LayerInputs) -> Any:
-        """The layer's output at time ``t`` [s]."""
-        ...
-
-
-class TorqueDriven(Protocol):
-    """What the executor drives: anything that takes joint torques and returns sensor
-    readings — a :class:`~roboctl.plants.plant.Plant`, or a link to a real robot.
-
-    ``ground_truth()`` and ``tool_wrench()``, where present, fill the log's true-state and
-    wrench series (NaN without them); ``measures_wrench`` (default False) says whether
-    readings carry a wrench.
-    """
-
-    @property
-    def dof(self) -> int:
-        """Number of actuated joints."""
-        ...
-
-    @property
-    def timestep(self) -> float:
-        """Step [s] of ``step``; a base tick spans an integer number of them."""
-        ...
-
-    def reset(self, q: ArrayLike, v: ArrayLike | None = None) -> SensorReading:
-        """Start at joint positions ``q`` [rad], velocities ``v`` [rad/s]; first reading."""
-        ...
-
-    def step(self, tau: ArrayLike, substeps: int = 1) -> SensorReading:
-        """Apply joint torques ``tau`` [N·m] for ``substeps`` steps, then read the sensors."""
+    def update(self, t: float, state: RobotState, upstream: Any) -> Any:
+        """The layer's output at time ``t`` [s], given the robot state and the next slower
+        layer's output (``None`` for the slowest layer)."""
         ...
 
 
@@ -217,7 +213,7 @@ class TrajectoryLayer:
     ``trajectory.sample(t + lead_s)``.
 
     Args:
-        trajectory: The joint reference.
+        trajectory: The joint or task reference.
         lead_s: How far ahead to sample [s]; set it to the layer's period under
             ``Handover.LINEAR`` downstream to cancel the interpolation's one-period lag.
     """
@@ -227,6 +223,7 @@ class TrajectoryLayer:
             raise ValueError(f"lead_s must be a non-negative number of seconds, got {lead_s}")
         self.trajectory = trajectory
         self.lead_s = float(lead_s)
+        self.provides: Capability = trajectory.provides
 
     @property
     def dof(self) -> int:
@@ -236,17 +233,16 @@ class TrajectoryLayer:
     def reset(self, state: RobotState) -> None:
         """Nothing to clear: a trajectory is a function of time."""
 
-    def update(self, t: float, inputs: LayerInputs) -> Reference:
-        """The reference at ``t + lead_s`` [s]; the inputs are not used."""
+    def update(self, t: float, state: RobotState, upstream: Any) -> Any:
+        """The reference at ``t + lead_s`` [s]; the state and upstream are not used."""
         return self.trajectory.sample(t + self.lead_s)
 
 
 class ControllerLayer:
     """A :class:`~roboctl.controllers.controller.Controller` as the servo (or force) layer:
-    ``controller.compute(state, upstream)`` with the upstream's :class:`Reference`.
+    ``controller.compute(state, upstream)`` with the upstream's reference.
 
-    The measured wrench reaches the controller only if it declares ``FT_SENSOR`` (as in
-    :func:`~roboctl.runtime.simulate`).
+    The measured wrench reaches the controller only if it declares ``FT_SENSOR``.
 
     Args:
         controller: The control law.
@@ -254,8 +250,9 @@ class ControllerLayer:
 
     def __init__(self, controller: Controller) -> None:
         self.controller = controller
-        self.requires = controller.requires
-        self._pass_wrench = bool(controller.requires & Capability.FT_SENSOR)
+        self.requires: Capability = controller.requires
+        self._pass_wrench = bool(self.requires & Capability.FT_SENSOR)
+        self._compute = controller.compute
 
     @property
     def dof(self) -> int:
@@ -264,13 +261,14 @@ class ControllerLayer:
 
     def reset(self, state: RobotState) -> None:
         """Reset the controller (clears its memory, checks the state's dimensions)."""
+        self._compute = self.controller.compute
         self.controller.reset(self._visible(state))
 
-    def update(self, t: float, inputs: LayerInputs) -> TorqueCommand:
+    def update(self, t: float, state: RobotState, upstream: Any) -> TorqueCommand:
         """Joint torques [N·m] for the state and the upstream reference."""
-        return self.controller.compute(
-            self._visible(inputs.state), cast(Reference, inputs.upstream)
-        )
+        if state.wrench is not None and not self._pass_wrench:
+            state = RobotState(state.t, state.q, state.v)
+        return self._compute(state, upstream)
 
     def _visible(self, state: RobotState) -> RobotState:
         if state.wrench is not None and not self._pass_wrench:
@@ -279,21 +277,23 @@ class ControllerLayer:
 
 
 class ExecutorResult(NamedTuple):
-    """What a run of the :class:`MultiRateExecutor` returns.
+    """What a run of the engine returns.
 
     Attributes:
         timing: Timing statistics per layer and per base tick.
         log: One row per executed base tick (``None`` if the run did not record one).
         applied: The real-time process settings the OS granted; ``None`` in simulated time.
+        fault: The communication fault that ended the run early, or ``None``.
     """
 
     timing: TimingStatistics
     log: RunLog | None
     applied: AppliedRealTime | None
+    fault: str | None = None
 
     def to_dict(self) -> dict[str, object]:
         """The timing statistics as a JSON-ready dictionary (see
-        :meth:`TimingStatistics.to_dict`), plus the applied real-time settings."""
+        :meth:`TimingStatistics.to_dict`), plus the applied real-time settings and the fault."""
         result = self.timing.to_dict()
         applied = self.applied
         result["fifo_priority"] = None if applied is None else applied.fifo_priority
@@ -301,15 +301,21 @@ class ExecutorResult(NamedTuple):
             None if applied is None or applied.cpu_affinity is None else list(applied.cpu_affinity)
         )
         result["gc_paused"] = False if applied is None else applied.gc_paused
+        result["fault"] = self.fault
         return result
 
 
 class MultiRateExecutor:
-    """Runs layers at their own rates on one plant (see the module docstring for the schedule,
-    the order within a tick, the hand-over and the handling of overruns).
+    """The engine: runs layers at their own rates on one plant (see the module docstring for
+    the schedule, the order within a tick, the hand-over, the modes and overruns).
+
+    Construction checks everything that can be checked before the first tick: the roles and
+    rates, the plant step against the base period, every layer's joints against the plant's,
+    every layer's requirements against what the plant, the estimator and the layers above it
+    provide, and each period-bound law's design period against its layer's rate.
 
     Args:
-        plant: What takes the torques: a plant, or a link to a robot (:class:`TorqueDriven`).
+        plant: What takes the torques: a simulated plant, or a link to a robot.
         layers: The layers, any order (they run in :class:`LayerRole` order); exactly one
             per role used, a SERVO layer required, rates non-decreasing from planning to
             servo, each dividing the servo rate.
@@ -320,14 +326,14 @@ class MultiRateExecutor:
     Raises:
         ValueError: For a rate that does not divide the servo rate (the rates that do are
             listed), a base period that is not a multiple of ``plant.timestep``, a missing
-            servo layer or a repeated role.
+            servo layer, a repeated role, or a law run at another period than its own.
         DimensionMismatch: For a layer with a ``dof`` other than the plant's.
-        RoboctlError: For a layer that requires a capability the plant does not provide.
+        CapabilityMissing: For a layer that requires what nothing in the setup provides.
     """
 
     def __init__(
         self,
-        plant: TorqueDriven,
+        plant: Plant,
         layers: Sequence[ScheduledLayer],
         *,
         estimator: Estimator | None = None,
@@ -346,32 +352,38 @@ class MultiRateExecutor:
                 "controller in ControllerLayer)"
             )
         base = float(ordered[-1].rate_hz)
-        divisors = []
-        for scheduled in ordered:
-            divisors.append(_divisor(scheduled, base))
         self.plant = plant
         self.layers: tuple[ScheduledLayer, ...] = tuple(ordered)
         self.estimator = estimator
         self.clock_ns = clock_ns
         self.base_rate_hz = base
-        self.divisors: tuple[int, ...] = tuple(divisors)
+        self.divisors: tuple[int, ...] = tuple(_divisor(s, base) for s in ordered)
         self.substeps = substeps_per_tick(1.0 / base, plant.timestep)
-        provided = Capability.MODEL
-        if getattr(plant, "measures_wrench", False):
-            provided |= Capability.FT_SENSOR
-        if estimator is not None and getattr(estimator, "observer", None) is not None:
-            provided |= Capability.FT_SENSOR  # an estimated wrench fills RobotState.wrench
-        for scheduled in ordered:
-            dof = getattr(scheduled.layer, "dof", None)
+        provided = Capability.MODEL | plant.provides
+        if estimator is not None:
+            provided |= estimator.provides
+        for scheduled, divisor in zip(ordered, self.divisors, strict=True):
+            layer = scheduled.layer
+            dof = getattr(layer, "dof", None)
             if dof is not None and dof != plant.dof:
                 raise DimensionMismatch(f"{scheduled.name} layer joints", (plant.dof,), (dof,))
-            requires = getattr(scheduled.layer, "requires", Capability.NONE)
+            requires: Capability = getattr(layer, "requires", Capability.NONE)
             missing = requires & ~provided
             if missing:
-                raise RoboctlError(
-                    f"the {scheduled.name} layer requires {missing}, which this setup does "
-                    "not provide; configure a force/torque sensor or pick another controller"
+                name = _layer_name(layer)
+                raise CapabilityMissing(
+                    f"{name} ({scheduled.name} layer) requires {describe_missing(missing)}, "
+                    "which this setup does not provide; add it or pick another controller",
+                    missing=missing,
                 )
+            _check_period(scheduled, divisor / base)
+            provided |= getattr(layer, "provides", Capability.NONE)
+        self.provided = provided
+        self._truth: Callable[[], RobotState] | None = None
+        self._tool_wrench: Callable[[], FloatArray] | None = None
+        if isinstance(plant, SimulatedPlant):
+            self._truth = plant.ground_truth
+            self._tool_wrench = plant.tool_wrench
 
     def ticks(self, duration: float) -> int:
         """Base ticks in ``duration`` [s]; ValueError unless it is a whole, positive number."""
@@ -394,7 +406,7 @@ class MultiRateExecutor:
         v0: ArrayLike | None = None,
         real_time: RealTimeOptions | None = None,
         record_log: bool = True,
-        metadata: dict[str, Any] | None = None,
+        metadata: Mapping[str, Any] | None = None,
     ) -> ExecutorResult:
         """Run for ``duration`` [s] from ``(q0, v0)``.
 
@@ -408,60 +420,156 @@ class MultiRateExecutor:
             metadata: Extra entries for the log's metadata.
 
         Returns:
-            Timing statistics, the log, and the real-time settings that were applied.
+            Timing statistics, the log, the real-time settings that were applied, and the
+            communication fault that ended the run early, if any.
         """
         ticks = self.ticks(duration)
         if real_time is None:
-            return self._run(ticks, q0, v0, None, None, record_log, metadata)
+            run = EngineRun(self, ticks, q0, v0, None, None, record_log)
+            run.advance()
+            return run.finish(metadata)
         with real_time_process(real_time) as applied:
-            return self._run(ticks, q0, v0, real_time, applied, record_log, metadata)
+            run = EngineRun(self, ticks, q0, v0, real_time, applied, record_log)
+            run.advance()
+            return run.finish(metadata)
 
-    def _run(
+    def start(
         self,
+        q0: ArrayLike,
+        v0: ArrayLike | None = None,
+        *,
+        max_ticks: int,
+        record_log: bool = False,
+    ) -> EngineRun:
+        """Begin a run in simulated time that the caller advances (e.g. a Gymnasium step).
+
+        Args:
+            q0: Initial joint positions [rad].
+            v0: Initial joint velocities [rad/s]; zero by default.
+            max_ticks: Most base ticks the run may take (sizes the log and the timing).
+            record_log: Record a :class:`RunLog`.
+        """
+        if isinstance(max_ticks, bool) or not isinstance(max_ticks, int) or max_ticks < 1:
+            raise ValueError(f"max_ticks must be a positive integer, got {max_ticks!r}")
+        return EngineRun(self, max_ticks, q0, v0, None, None, record_log)
+
+
+class EngineRun:
+    """One run of the engine in progress (see :meth:`MultiRateExecutor.start`).
+
+    Attributes:
+        reading: The latest sensor reading.
+        state: The state the layers saw at the last executed tick (the estimator's output).
+        tick: Index of the next base tick.
+        fault: The communication fault that ended the run, or ``None``.
+    """
+
+    def __init__(
+        self,
+        engine: MultiRateExecutor,
         ticks: int,
         q0: ArrayLike,
         v0: ArrayLike | None,
         options: RealTimeOptions | None,
         applied: AppliedRealTime | None,
         record_log: bool,
-        metadata: dict[str, Any] | None,
-    ) -> ExecutorResult:
-        plant, estimator, clock = self.plant, self.estimator, self.clock_ns
-        layers = [s.layer for s in self.layers]
-        handovers = [s.handover for s in self.layers]
-        rates = [float(s.rate_hz) for s in self.layers]
-        divisors = self.divisors
-        count = len(layers)
-        base = self.base_rate_hz
-        substeps = self.substeps
-        real_time = options is not None
-        pacer = Pacer(options.pacing, clock_ns=clock) if options is not None else None
-
-        recorders = [
+    ) -> None:
+        self.engine = engine
+        self.capacity = ticks
+        self.options = options
+        self.applied = applied
+        self.fault: str | None = None
+        self.tick = 0
+        scheduled = engine.layers
+        self._recorders = [
             TimingRecorder(s.name, s.rate_hz, (ticks - 1) // d + 1)
-            for s, d in zip(self.layers, divisors, strict=True)
+            for s, d in zip(scheduled, engine.divisors, strict=True)
         ]
-        tick_recorder = TimingRecorder("tick", base, ticks)
-        log = _LogRecorder(plant, ticks) if record_log else None
+        self._tick_recorder = TimingRecorder("tick", engine.base_rate_hz, ticks)
+        self._log = (
+            _Recorder(engine.plant.dof, ticks, engine.estimator is not None)
+            if (record_log)
+            else None
+        )
+        count = len(scheduled)
+        self._latest: list[Any] = [None] * count
+        self._previous: list[Any] = [None] * count
+        self._produced_at = [0.0] * count
+        self._ramps: list[_Ramp] = [_Ramp(None, None)] * count
+        self._last_release = [-1] * count
+        plant, estimator = engine.plant, engine.estimator
+        self.reading: SensorReading = plant.reset(q0, v0)
+        reading = self.reading
+        self.state: RobotState = (
+            RobotState(reading.t, reading.q, reading.v, reading.wrench)
+            if estimator is None
+            else estimator.reset(reading)
+        )
+        for s in scheduled:
+            s.layer.reset(self.state)
+        self._pacer = Pacer(options.pacing, clock_ns=engine.clock_ns) if options else None
+        # Every layer due every tick, each holding its upstream, in simulated time: the lean
+        # loop (simulate's case, and a Gymnasium step).
+        self._lockstep = options is None and all(
+            d == 1 and s.handover is Handover.ZERO_ORDER_HOLD
+            for s, d in zip(scheduled, engine.divisors, strict=True)
+        )
+        self._stamps: list[int] = []
+        self._wall_start = engine.clock_ns()
+        period_ns = 1e9 / engine.base_rate_hz
+        # The first deadline one period ahead, so that setting up does not make tick 0 late.
+        self._t0 = self._wall_start + (round(period_ns) if options is not None else 0)
 
-        reading = plant.reset(q0, v0)
-        state = _measured(reading) if estimator is None else estimator.reset(reading)
-        for layer in layers:
-            layer.reset(state)
+    @property
+    def done(self) -> bool:
+        """Whether the run has reached its last tick or ended on a fault."""
+        return self.tick >= self.capacity or self.fault is not None
 
-        # Hand-over memory: the latest and previous output of each layer, and when it came.
-        latest: list[Any] = [None] * count
-        previous: list[Any] = [None] * count
-        produced_at = [0.0] * count
-        last_release = [-1] * count
+    def advance(self, ticks: int | None = None) -> SensorReading:
+        """Run ``ticks`` more base ticks (default: to the end of the run) and return the
+        latest sensor reading.
+
+        Raises:
+            ValueError: If the run has fewer ticks left than asked for.
+            SimulationDiverged: If the plant diverges (the run cannot go on).
+        """
+        end = self.capacity if ticks is None else self.tick + ticks
+        if end > self.capacity:
+            raise ValueError(
+                f"{ticks} more ticks exceed the run's {self.capacity} (at tick {self.tick})"
+            )
+        if self.fault is not None:
+            return self.reading
+        if self._lockstep:
+            return self._advance_lockstep(end)
+        engine = self.engine
+        plant, estimator, clock = engine.plant, engine.estimator, engine.clock_ns
+        scheduled = engine.layers
+        layers = [s.layer.update for s in scheduled]
+        handovers = [s.handover for s in scheduled]
+        rates = [float(s.rate_hz) for s in scheduled]
+        divisors = engine.divisors
+        count = len(layers)
+        servo = count - 1
+        base = engine.base_rate_hz
+        substeps = engine.substeps
+        step = plant.step
+        pacer = self._pacer
+        real_time = pacer is not None
+        t0 = self._t0
         period_ns = 1e9 / base
         layer_period_ns = [1e9 / r for r in rates]
-
-        wall_start = clock()
-        # The first deadline one period ahead, so that setting up does not make tick 0 late.
-        t0 = wall_start + round(period_ns) if real_time else wall_start
-        k = 0
-        while k < ticks:
+        latest, previous, ramps = self._latest, self._previous, self._ramps
+        produced_at, last_release = self._produced_at, self._last_release
+        recorders = self._recorders
+        tick_recorder = self._tick_recorder
+        log = self._log
+        truth = engine._truth
+        tool_wrench = engine._tool_wrench
+        reading, state = self.reading, self.state
+        k = self.tick
+        command: TorqueCommand | None = None
+        while k < end:
             if pacer is not None:
                 wake = pacer.wait_until(t0 + round(k * period_ns))
                 tick_deadline = t0 + round((k + 1) * period_ns)
@@ -470,33 +578,37 @@ class MultiRateExecutor:
                 tick_deadline = wake + round(period_ns)
             t = k / base
             if k > 0:
-                state = _measured(reading) if estimator is None else estimator.update(reading)
+                state = (
+                    RobotState(reading.t, reading.q, reading.v, reading.wrench)
+                    if estimator is None
+                    else estimator.update(reading)
+                )
             upstream: Any = None
-            output: Any = None
-            servo_upstream: Any = None
+            output = None
             for i in range(count):
                 release = k // divisors[i]
                 if release != last_release[i]:
                     last_release[i] = release
                     start = clock()
-                    output = layers[i].update(t, LayerInputs(state, upstream))
-                    end = clock()
+                    output = layers[i](t, state, upstream)
+                    finish = clock()
                     if real_time:
                         deadline = t0 + round((release + 1) * divisors[i] * period_ns)
                     else:
                         deadline = start + round(layer_period_ns[i])
-                    recorders[i].record(start, end, deadline)
+                    recorders[i].record(start, finish, deadline)
                     previous[i] = latest[i] if latest[i] is not None else output
                     latest[i] = output
                     produced_at[i] = t
+                    if i < servo and handovers[i + 1] is Handover.LINEAR:
+                        ramps[i] = _Ramp(previous[i], output)
                 else:
                     output = latest[i]
-                if i + 1 < count:
-                    upstream = _handed_over(
-                        handovers[i + 1], previous[i], latest[i], produced_at[i], rates[i], t
-                    )
-                    if i + 1 == count - 1:
-                        servo_upstream = upstream
+                if i < servo:
+                    if handovers[i + 1] is Handover.ZERO_ORDER_HOLD:
+                        upstream = latest[i]
+                    else:
+                        upstream = ramps[i].at((t - produced_at[i]) * rates[i])
             if not isinstance(output, TorqueCommand):
                 raise TypeError(
                     f"the servo layer returned {type(output).__name__}, not a TorqueCommand; "
@@ -504,58 +616,171 @@ class MultiRateExecutor:
                 )
             command = output
             if log is not None:
-                log.record(t, reading, state, servo_upstream, command)
-            reading = plant.step(command.tau, substeps)
+                log.record(t, reading, state, upstream, command, truth, tool_wrench)
+            try:
+                reading = step(command.tau, substeps)
+            except CommunicationFault as e:
+                self._on_fault(str(e), reading.t)
+                k += 1
+                tick_recorder.record(wake, clock(), tick_deadline)
+                if log is not None:
+                    log.applied(np.full(plant.dof, np.nan))
+                break
             if log is not None:
-                log.applied(reading)
-            end = clock()
-            tick_recorder.record(wake, end, tick_deadline)
+                log.applied(reading.tau_applied)
+            finish = clock()
+            tick_recorder.record(wake, finish, tick_deadline)
             next_k = k + 1
-            if real_time and end > tick_deadline:
+            if real_time and finish > tick_deadline:
                 # Overrun: skip every tick whose deadline has passed instead of running them
                 # late; the drive holds the last torque over them.
-                while next_k < ticks and t0 + round(next_k * period_ns) < end:
+                while next_k < end and t0 + round(next_k * period_ns) < finish:
                     next_k += 1
                 held = next_k - k - 1
                 if held:
-                    reading = plant.step(command.tau, substeps * held)
+                    reading = step(command.tau, substeps * held)
             k = next_k
-        wall_time = (clock() - wall_start) * 1e-9
+        self.tick = k
+        self.reading, self.state = reading, state
+        return reading
 
+    def _advance_lockstep(self, end: int) -> SensorReading:
+        """The simulated-time loop when every layer runs every tick and holds its upstream
+        (simulate's case, and a Gymnasium step): the same order within a tick as
+        :meth:`advance`, with the timing taken as a flat list of clock readings (wake, each
+        layer's start and end, the tick's end) and summarised once, at :meth:`finish`."""
+        engine = self.engine
+        plant, estimator, clock = engine.plant, engine.estimator, engine.clock_ns
+        updates = [s.layer.update for s in engine.layers]
+        upstream_layers, servo = updates[:-1], updates[-1]
+        base = engine.base_rate_hz
+        substeps = engine.substeps
+        step = plant.step
+        stamp = self._stamps.append
+        log = self._log
+        truth, tool_wrench = engine._truth, engine._tool_wrench
+        reading, state = self.reading, self.state
+        k = self.tick
+        while k < end:
+            stamp(clock())
+            t = k / base
+            if k > 0:
+                state = (
+                    RobotState(reading.t, reading.q, reading.v, reading.wrench)
+                    if estimator is None
+                    else estimator.update(reading)
+                )
+            upstream: Any = None
+            for update in upstream_layers:
+                stamp(clock())
+                upstream = update(t, state, upstream)
+                stamp(clock())
+            stamp(clock())
+            command = servo(t, state, upstream)
+            stamp(clock())
+            if type(command) is not TorqueCommand and not isinstance(command, TorqueCommand):
+                raise TypeError(
+                    f"the servo layer returned {type(command).__name__}, not a TorqueCommand; "
+                    "the servo layer must produce the torque sent to the plant"
+                )
+            if log is not None:
+                log.record(t, reading, state, upstream, command, truth, tool_wrench)
+            try:
+                reading = step(command.tau, substeps)
+            except CommunicationFault as e:
+                stamp(clock())
+                k += 1
+                if log is not None:
+                    log.applied(np.full(plant.dof, np.nan))
+                self._on_fault(str(e), reading.t)
+                break
+            if log is not None:
+                log.applied(reading.tau_applied)
+            stamp(clock())
+            k += 1
+        self.tick = k
+        self.reading, self.state = reading, state
+        return reading
+
+    def _summarise_lockstep(self) -> None:
+        """Hand the flat clock readings of the lockstep loop to the timing recorders."""
+        if not self._stamps:
+            return
+        count = len(self._recorders)
+        width = 2 + 2 * count
+        rows = len(self._stamps) // width
+        stamps = np.array(self._stamps[: rows * width], dtype=np.int64).reshape(rows, width)
+        self._stamps.clear()
+        for i, recorder in enumerate(self._recorders):
+            start, end = stamps[:, 1 + 2 * i], stamps[:, 2 + 2 * i]
+            recorder.extend(start, end, start + round(recorder.period_ns))
+        wake = stamps[:, 0]
+        self._tick_recorder.extend(wake, stamps[:, -1], wake + round(self._tick_recorder.period_ns))
+
+    def _on_fault(self, message: str, t: float) -> None:
+        self.fault = message
+        logger.warning("communication fault, run ended: %s", message)
+        from roboctl.runtime.safety import SafetyController  # the runtime's own wrapper
+        from roboctl.runtime.safety_events import TripSource
+
+        servo = self.engine.layers[-1].layer
+        controller = servo.controller if isinstance(servo, ControllerLayer) else servo
+        if isinstance(controller, SafetyController):
+            controller.trip(TripSource.COMMUNICATION, message, t)
+
+    def finish(self, metadata: Mapping[str, Any] | None = None) -> ExecutorResult:
+        """End the run: timing statistics and the log of the executed ticks."""
+        self._summarise_lockstep()
+        engine = self.engine
+        wall_time = (engine.clock_ns() - self._wall_start) * 1e-9
+        real_time = self.options is not None
+        ticks = self.tick
         layer_timing = tuple(
-            recorder.summary(scheduled=(ticks - 1) // d + 1, real_time=real_time)
-            for recorder, d in zip(recorders, divisors, strict=True)
+            recorder.summary(scheduled=(ticks - 1) // d + 1 if ticks else 0, real_time=real_time)
+            for recorder, d in zip(self._recorders, engine.divisors, strict=True)
         )
-        duration = ticks / base
+        duration = ticks / engine.base_rate_hz
         timing = TimingStatistics(
             real_time=real_time,
-            pacing=None if options is None else options.pacing.name,
-            base_rate_hz=base,
+            pacing=None if self.options is None else self.options.pacing.name,
+            base_rate_hz=engine.base_rate_hz,
             duration_s=duration,
             wall_time_s=wall_time,
-            overall=tick_recorder.summary(scheduled=ticks, real_time=real_time),
+            overall=self._tick_recorder.summary(scheduled=ticks, real_time=real_time),
             layers=layer_timing,
         )
         run_log = None
-        if log is not None:
+        if self._log is not None:
+            plant, estimator = engine.plant, engine.estimator
+            servo = engine.layers[-1].layer
             info: dict[str, Any] = {
-                "controller": _controller_name(layers[-1]),
+                "controller": _layer_name(servo),
                 "plant": type(plant).__name__,
                 "estimator": None if estimator is None else type(estimator).__name__,
-                "control_period": 1.0 / base,
+                "control_period": 1.0 / engine.base_rate_hz,
                 "plant_timestep": plant.timestep,
                 "duration": duration,
                 "wall_time": wall_time,
                 "realtime_factor": duration / wall_time if wall_time > 0 else float("inf"),
-                "layers": {s.name: s.rate_hz for s in self.layers},
+                "layers": {s.name: s.rate_hz for s in engine.layers},
                 "real_time": real_time,
             }
+            if self.fault is not None:
+                info["fault"] = self.fault
             info.update(metadata or {})
-            compute_s: FloatArray = (
-                recorders[-1].compute_ns.astype(float) * 1e-9
-            )  # the servo runs every executed tick
-            run_log = log.finish(info, self.layers[-1].layer, compute_s)
-        return ExecutorResult(timing=timing, log=run_log, applied=applied)
+            compute_s: FloatArray = self._recorders[-1].compute_ns.astype(float) * 1e-9
+            controller = servo.controller if isinstance(servo, ControllerLayer) else servo
+            diagnostics: Mapping[str, FloatArray] = {}
+            if isinstance(controller, ReportsDiagnostics):
+                diagnostics = controller.diagnostics()
+            run_log = self._log.finish(info, compute_s, diagnostics)
+        return ExecutorResult(timing=timing, log=run_log, applied=self.applied, fault=self.fault)
+
+    @property
+    def start_times_ns(self) -> FloatArray:
+        """Wall-clock start [ns] of each executed base tick, on the engine's clock."""
+        self._summarise_lockstep()
+        return self._tick_recorder.start_ns.astype(float)
 
 
 def _divisor(scheduled: ScheduledLayer, base: float) -> int:
@@ -578,88 +803,117 @@ def _divisor(scheduled: ScheduledLayer, base: float) -> int:
     )
 
 
-def _measured(reading: SensorReading) -> RobotState:
-    return RobotState(t=reading.t, q=reading.q, v=reading.v, wrench=reading.wrench)
-
-
-def _handed_over(
-    handover: Handover, previous: Any, latest: Any, produced_at: float, rate: float, t: float
-) -> Any:
-    if handover is Handover.ZERO_ORDER_HOLD:
-        return latest
-    s = (t - produced_at) * rate
-    if s <= 0.0:
-        return previous
-    if s >= 1.0:  # the upstream missed a release (overrun): hold its latest output
-        return latest
-    return _interpolate(previous, latest, s)
-
-
-def _interpolate(a: Any, b: Any, s: float) -> Any:
-    """``a + s (b − a)`` for the outputs linear hand-over supports."""
-    if a is b:
-        return a
-    if isinstance(a, Reference):
-        return Reference(
-            t=a.t + s * (b.t - a.t),
-            q=a.q + s * (b.q - a.q),
-            v=a.v + s * (b.v - a.v),
-            a=a.a + s * (b.a - a.a),
-            task=_interpolate_task(a.task, b.task, s),
+def _check_period(scheduled: ScheduledLayer, period: float) -> None:
+    """A law designed for one control period must run at it."""
+    layer = scheduled.layer
+    controller = layer.controller if isinstance(layer, ControllerLayer) else layer
+    if not isinstance(controller, PeriodBound):
+        return
+    design = float(controller.control_period)
+    if abs(design - period) > _RATIO_TOLERANCE * period:
+        raise ValueError(
+            f"{type(controller).__name__} was built for a control period of {design:g} s but "
+            f"the {scheduled.name} layer runs it every {period:g} s ({1 / period:g} Hz); build "
+            f"it with control_period={period:g} or run the layer at {1 / design:g} Hz"
         )
-    if isinstance(a, TorqueCommand):
-        return TorqueCommand(tau=a.tau + s * (b.tau - a.tau))
-    if isinstance(a, np.ndarray | float):
-        return a + s * (b - a)
-    raise TypeError(
-        f"linear hand-over cannot interpolate {type(a).__name__}; output a Reference, a "
-        "TorqueCommand, a float array or a float, or use Handover.ZERO_ORDER_HOLD"
-    )
 
 
-def _interpolate_task(
-    a: CartesianReference | None, b: CartesianReference | None, s: float
-) -> CartesianReference | None:
-    if a is None or b is None:
-        return a
-    # Position and orientation apart (a straight line and a slerp), as the Cartesian
-    # trajectories are built, rather than along the SE(3) screw, which bends the path.
-    rotation_a = a.pose.rotation
-    rotation = rotation_a @ pin.exp3(s * pin.log3(rotation_a.T @ b.pose.rotation))
-    translation = a.pose.translation + s * (b.pose.translation - a.pose.translation)
-    return CartesianReference(
-        t=a.t + s * (b.t - a.t),
-        pose=pin.SE3(rotation, translation),
-        twist=a.twist + s * (b.twist - a.twist),
-        acceleration=a.acceleration + s * (b.acceleration - a.acceleration),
-    )
-
-
-def _controller_name(layer: Layer) -> str:
+def _layer_name(layer: Any) -> str:
     if isinstance(layer, ControllerLayer):
         return type(layer.controller).__name__
     return type(layer).__name__
 
 
-class _LogRecorder:
-    """Preallocated RunLog series, filled one executed base tick at a time."""
+class _Ramp:
+    """Linear hand-over from an upstream layer's previous output ``a`` to its latest ``b``:
+    ``at(s)`` is ``a + s (b − a)`` for ``s ∈ (0, 1)``, ``a`` before and ``b`` after (an upstream
+    that missed a release is held). The differences are taken once per upstream output, so a
+    servo tick between two of them pays only the scaling."""
 
-    def __init__(self, plant: TorqueDriven, ticks: int) -> None:
-        n = plant.dof
-        self._truth: Callable[[], RobotState] | None = getattr(plant, "ground_truth", None)
-        self._wrench: Callable[[], FloatArray] | None = getattr(plant, "tool_wrench", None)
-        joint = (
-            "q", "v", "q_measured", "v_measured", "q_estimated", "v_estimated", "q_ref",
-            "v_ref", "a_ref", "tau", "tau_applied",
-        )  # fmt: skip
-        self.series: dict[str, FloatArray] = {name: np.full((ticks, n), np.nan) for name in joint}
-        for name, width in (
-            ("task_position_ref", 3), ("task_rotation_ref", 9), ("wrench", 6),
-            ("wrench_measured", 6),
-        ):  # fmt: skip
-            self.series[name] = np.full((ticks, width), np.nan)
+    def __init__(self, a: Any, b: Any) -> None:
+        self.a, self.b = a, b
+        self._kind = "same" if a is b else _kind_of(a)
+        if self._kind == "joint":
+            self._dq, self._dv, self._da = b.q - a.q, b.v - a.v, b.a - a.a
+        elif self._kind == "task":
+            # Position and orientation apart (a straight line and a slerp), as the Cartesian
+            # trajectories are built, rather than along the SE(3) screw, which bends the path.
+            self._rotation_a = a.pose.rotation
+            self._angle = pin.log3(self._rotation_a.T @ b.pose.rotation)
+            self._dp = b.pose.translation - a.pose.translation
+        elif self._kind == "value":
+            self._delta = b - a
+
+    def at(self, s: float) -> Any:
+        """The handed-over output at ``s`` upstream periods after the latest output."""
+        a, b, kind = self.a, self.b, self._kind
+        if s <= 0.0:
+            return a
+        if s >= 1.0 or kind == "same":
+            return b
+        if kind == "joint":
+            return JointReference(
+                a.t + s * (b.t - a.t), a.q + s * self._dq, a.v + s * self._dv, a.a + s * self._da
+            )
+        if kind == "task":
+            rotation = self._rotation_a @ pin.exp3(s * self._angle)
+            return TaskReference(
+                t=a.t + s * (b.t - a.t),
+                pose=pin.SE3(rotation, a.pose.translation + s * self._dp),
+                twist=a.twist + s * (b.twist - a.twist),
+                acceleration=a.acceleration + s * (b.acceleration - a.acceleration),
+                posture=a.posture + s * (b.posture - a.posture),
+                wrench=b.wrench if a.wrench is None else a.wrench + s * (b.wrench - a.wrench),
+                normal=b.normal,
+            )
+        if kind == "torque":
+            return TorqueCommand(tau=a.tau + s * (b.tau - a.tau))
+        return a + s * self._delta
+
+
+def _kind_of(output: Any) -> str:
+    if isinstance(output, JointReference):
+        return "joint"
+    if isinstance(output, TaskReference):
+        return "task"
+    if isinstance(output, TorqueCommand):
+        return "torque"
+    if isinstance(output, np.ndarray | float):
+        return "value"
+    raise TypeError(
+        f"linear hand-over cannot interpolate {type(output).__name__}; output a JointReference, "
+        "a TaskReference, a TorqueCommand, a float array or a float, or use "
+        "Handover.ZERO_ORDER_HOLD"
+    )
+
+
+class _Recorder:
+    """The one writer of :class:`RunLog` rows: preallocated series, one row per executed
+    base tick (true state where the plant is simulated, NaN otherwise)."""
+
+    def __init__(self, dof: int, ticks: int, estimated: bool) -> None:
+        nan = np.nan
+        self.estimated = estimated
         self.t = np.empty(ticks)
+        self.q = np.full((ticks, dof), nan)
+        self.v = np.full((ticks, dof), nan)
+        self.q_measured = np.empty((ticks, dof))
+        self.v_measured = np.empty((ticks, dof))
+        self.q_estimated = np.empty((ticks, dof)) if estimated else self.q_measured
+        self.v_estimated = np.empty((ticks, dof)) if estimated else self.v_measured
+        self.q_ref = np.full((ticks, dof), nan)
+        self.v_ref = np.full((ticks, dof), nan)
+        self.a_ref = np.full((ticks, dof), nan)
+        self.tau = np.empty((ticks, dof))
+        self.tau_applied = np.empty((ticks, dof))
+        self.task_position_ref = np.full((ticks, 3), nan)
+        self.task_rotation_ref = np.full((ticks, 9), nan)
+        self.task_wrench_ref = np.full((ticks, 6), nan)
+        self.task_normal = np.full((ticks, 3), nan)
+        self.wrench = np.full((ticks, 6), nan)
+        self.wrench_measured = np.full((ticks, 6), nan)
         self.row = 0
+        self._ideal_rows: list[int] = []
 
     def record(
         self,
@@ -668,155 +922,77 @@ class _LogRecorder:
         state: RobotState,
         reference: Any,
         command: TorqueCommand,
+        truth: Callable[[], RobotState] | None,
+        tool_wrench: Callable[[], FloatArray] | None,
     ) -> None:
         """The row of the tick at ``t``, before the plant steps."""
-        k, series = self.row, self.series
+        k = self.row
         self.t[k] = t
-        if self._truth is not None:
-            truth = self._truth()
-            series["q"][k] = truth.q
-            series["v"][k] = truth.v
-        series["q_measured"][k] = reading.q
-        series["v_measured"][k] = reading.v
-        series["q_estimated"][k] = state.q
-        series["v_estimated"][k] = state.v
-        if isinstance(reference, Reference):
-            series["q_ref"][k] = reference.q
-            series["v_ref"][k] = reference.v
-            series["a_ref"][k] = reference.a
-            task = reference.task
-            if task is not None:
-                series["task_position_ref"][k] = task.pose.translation
-                series["task_rotation_ref"][k] = task.pose.rotation.ravel()
-        series["tau"][k] = command.tau
+        if truth is not None:
+            true_state = truth()
+            self.q[k] = true_state.q
+            self.v[k] = true_state.v
+            # Ideal sensors hand out the true arrays themselves: copy them once, at the end.
+            if reading.q is true_state.q and reading.v is true_state.v:
+                self._ideal_rows.append(k)
+            else:
+                self.q_measured[k] = reading.q
+                self.v_measured[k] = reading.v
+        else:
+            self.q_measured[k] = reading.q
+            self.v_measured[k] = reading.v
+        if self.estimated:
+            self.q_estimated[k] = state.q
+            self.v_estimated[k] = state.v
+        if type(reference) is JointReference:
+            self.q_ref[k] = reference.q
+            self.v_ref[k] = reference.v
+            self.a_ref[k] = reference.a
+        elif type(reference) is TaskReference:
+            self.q_ref[k] = reference.posture
+            self.v_ref[k] = 0.0
+            self.a_ref[k] = 0.0
+            pose = reference.pose
+            self.task_position_ref[k] = pose.translation
+            self.task_rotation_ref[k] = pose.rotation.ravel()
+            if reference.wrench is not None:
+                self.task_wrench_ref[k] = reference.wrench
+            if reference.normal is not None:
+                self.task_normal[k] = reference.normal
+        self.tau[k] = command.tau
         if reading.wrench is not None:
-            series["wrench_measured"][k] = reading.wrench
-        if self._wrench is not None:
-            series["wrench"][k] = self._wrench()
+            self.wrench_measured[k] = reading.wrench
+        if tool_wrench is not None:
+            self.wrench[k] = tool_wrench()
 
-    def applied(self, reading: SensorReading) -> None:
+    def applied(self, tau_applied: FloatArray) -> None:
         """The torque the plant applied over the tick just recorded; ends the row."""
-        self.series["tau_applied"][self.row] = reading.tau_applied
+        self.tau_applied[self.row] = tau_applied
         self.row += 1
 
-    def finish(self, metadata: dict[str, Any], servo: Layer, compute_s: FloatArray) -> RunLog:
+    def finish(
+        self,
+        metadata: dict[str, Any],
+        compute_s: FloatArray,
+        diagnostics: Mapping[str, FloatArray],
+    ) -> RunLog:
         """The log of the executed ticks, with the servo layer's compute times [s]."""
         rows = self.row
-        arrays = {name: value[:rows] for name, value in self.series.items()}
-        extras: dict[str, FloatArray] = {}
-        controller = servo.controller if isinstance(servo, ControllerLayer) else servo
-        logged = getattr(controller, "logged_series", None)
-        if logged is not None:
-            extras = {k: np.asarray(v, dtype=float) for k, v in logged().items()}
+        if self._ideal_rows:
+            ideal = np.array(self._ideal_rows, dtype=np.intp)
+            self.q_measured[ideal] = self.q[ideal]
+            self.v_measured[ideal] = self.v[ideal]  # (and the estimate, without an estimator)
+        names = (
+            "q", "v", "q_measured", "v_measured", "q_estimated", "v_estimated", "q_ref",
+            "v_ref", "a_ref", "tau", "tau_applied", "task_position_ref", "task_rotation_ref",
+            "task_wrench_ref", "task_normal", "wrench", "wrench_measured",
+        )  # fmt: skip
+        arrays = {name: getattr(self, name)[:rows].copy() for name in names}
+        extras = {name: np.asarray(value, dtype=float) for name, value in diagnostics.items()}
         return RunLog(
-            t=self.t[:rows],
-            compute_time=np.asarray(compute_s, dtype=float),
+            t=self.t[:rows].copy(),
+            compute_time=np.asarray(compute_s[:rows], dtype=float),
             metadata=metadata,
             extras=extras,
             **arrays,
         )
-
-
-#: Fastest rate [Hz] of the motion layer in :func:`real_time_run`: the top of its typical band.
-_MOTION_RATE_MAX_HZ = 500.0
-#: Size of the move [rad] on every joint in :func:`real_time_run` (signs alternate).
-_MOVE_RAD = 0.25
-#: Distance [rad] kept from the joint limits by that move.
-_LIMIT_MARGIN_RAD = 0.1
-
-
-def real_time_run(
-    robot: str,
-    controller: str,
-    *,
-    rate_hz: float = 1000.0,
-    duration_s: float = 5.0,
-    pacing: PacingStrategy = PacingStrategy.BUSY_WAIT,
-    fifo_priority: int | None = None,
-    cpu_affinity: tuple[int, ...] | None = None,
-    real_time: bool = True,
-) -> dict[str, object]:
-    """Run a registered joint-space controller on a built-in robot's MuJoCo plant (published
-    friction simulated) in wall-clock real time and return the timing statistics — the body
-    of ``roboctl rt``.
-
-    The motion layer samples a rest-to-rest quintic (``home → home ± 0.25 rad``, signs
-    alternating, in the first half of the run, then a hold) at the highest rate up to 500 Hz
-    that divides ``rate_hz``, handed over to the servo layer by linear interpolation (with
-    one motion period of lead, so there is no lag); the servo layer runs the controller at
-    ``rate_hz``. The plant steps at ``1 / rate_hz`` or finer (at most 1 ms).
-
-    Args:
-        robot: Built-in robot name (``panda``, ``ur5``, ...).
-        controller: Registered joint-space controller name (``pd_gravity``, ...).
-        rate_hz: Servo rate [Hz].
-        duration_s: Length of the run [s].
-        pacing: How to wait for each deadline.
-        fifo_priority: SCHED_FIFO priority during the run; ``None`` for the normal scheduler.
-        cpu_affinity: CPUs to pin the run to; ``None`` leaves the affinity alone.
-        real_time: Pace by the wall clock; False runs in simulated time (compute figures only).
-
-    Returns:
-        :meth:`ExecutorResult.to_dict` plus ``robot``, ``controller``, ``safety_trips`` (the
-        controller runs behind a :class:`~roboctl.runtime.safety.SafetyController`) and
-        tracking figures (``rms_joint_error_rad``).
-
-    Raises:
-        UnknownName: For an unknown robot or controller.
-        ValueError: For a task-space controller, or a rate or duration that does not work.
-    """
-    # Imported here: the plant and the registry are needed only by this convenience entry.
-    from roboctl.controllers.registry import build_controller, controller_entry
-    from roboctl.models.builtin import robot_description
-    from roboctl.plants.mujoco_plant import MujocoPlant
-    from roboctl.trajectories.quintic import QuinticTrajectory
-
-    if controller_entry(controller).task_space:
-        raise ValueError(
-            f"controller {controller!r} tracks a tool reference; real_time_run runs joint-space "
-            "controllers (e.g. pd_gravity, computed_torque)"
-        )
-    if not (math.isfinite(rate_hz) and rate_hz > 0):
-        raise ValueError(f"rate_hz must be a positive number of hertz, got {rate_hz!r}")
-    description = robot_description(robot)
-    model = description.build_model()
-    # A plant step of at most 1 ms that divides the servo period.
-    timestep = 1.0 / (rate_hz * max(1, math.ceil(1000.0 / rate_hz - 1e-9)))
-    plant = MujocoPlant(description, timestep=timestep, friction=description.friction)
-    from roboctl.runtime.safety import SafetyController
-
-    # Behind the safety layer, as on a robot: a trip ends in the safe hold, never in a NaN.
-    law = SafetyController(
-        build_controller(
-            controller, model, control_period=1.0 / rate_hz, friction=description.friction
-        ),
-        model,
-        control_period=1.0 / rate_hz,
-    )
-    signs = np.where(np.arange(model.dof) % 2 == 0, 1.0, -1.0)
-    lo = model.limits.position_min + _LIMIT_MARGIN_RAD
-    hi = model.limits.position_max - _LIMIT_MARGIN_RAD
-    target = np.minimum(np.maximum(model.home + signs * _MOVE_RAD, lo), hi)
-    trajectory = QuinticTrajectory(model.home, target, duration_s / 2, limits=model.limits)
-    motion_rate = rate_hz / math.ceil(rate_hz / _MOTION_RATE_MAX_HZ - 1e-9)
-    executor = MultiRateExecutor(
-        plant,
-        [
-            ScheduledLayer(
-                LayerRole.MOTION, TrajectoryLayer(trajectory, lead_s=1.0 / motion_rate), motion_rate
-            ),
-            ScheduledLayer(LayerRole.SERVO, ControllerLayer(law), rate_hz, Handover.LINEAR),
-        ],
-    )
-    options = RealTimeOptions(pacing=pacing, fifo_priority=fifo_priority, cpu_affinity=cpu_affinity)
-    result = executor.run(
-        duration_s, q0=model.home, real_time=options if real_time else None, record_log=True
-    )
-    summary = result.to_dict()
-    summary["robot"] = robot
-    summary["controller"] = controller
-    summary["safety_trips"] = len(law.trips)
-    if result.log is not None:
-        error = result.log.joint_error
-        summary["rms_joint_error_rad"] = float(np.sqrt(np.mean(error**2)))
-    return summary

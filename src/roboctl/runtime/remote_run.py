@@ -1,31 +1,28 @@
 """run_remote(): a controller, behind the safety layer, driving a robot over the UDP link.
 
-A minimal real-time client loop: the robot keeps the clock (one state per tick), the loop
-answers each state with one command. It is what ``roboctl rt ... --remote`` runs; the
-multi-rate executor is separate.
+The engine with the link as its plant: the robot keeps the clock (one state per tick), the
+engine answers each state with one command. It is what ``roboctl rt ... --remote`` runs.
 """
 
 from __future__ import annotations
 
 import logging
-import math
-import time
 from typing import NamedTuple
 
 import numpy as np
 
-from roboctl.controllers.controller import Capability, Controller
-from roboctl.errors import DimensionMismatch
+from roboctl.controllers.controller import Controller
 from roboctl.models import robot_description
+from roboctl.plants.plant import Plant
 from roboctl.runtime.link_statistics import LinkStatistics, ServerStatistics
-from roboctl.runtime.robot_interface import CommunicationFault, RobotInterface
 from roboctl.runtime.robot_server_process import RobotServerProcess
 from roboctl.runtime.safety import SafetyController
-from roboctl.runtime.safety_events import SafetyState, SafetyTrip, TripSource
+from roboctl.runtime.safety_events import SafetyState, SafetyTrip
 from roboctl.runtime.safety_limits import SafetyLimits
+from roboctl.runtime.simulate import control_loop, initial_position
 from roboctl.runtime.udp_link import UdpRobotLink
 from roboctl.trajectories.trajectory import Trajectory
-from roboctl.types import FloatArray, RobotState
+from roboctl.types import FloatArray
 
 logger = logging.getLogger(__name__)
 
@@ -38,7 +35,7 @@ class RemoteRunResult(NamedTuple):
     """What one run over a robot link produced.
 
     Attributes:
-        t: Robot time of each tick's state [s], (N,).
+        t: Engine time of each tick [s], (N,) (the link delivers one state per tick).
         q: Joint positions the robot reported [rad], (N, n).
         q_ref: Reference positions [rad], (N, n).
         tau: Torques sent [N·m], (N, n); always finite.
@@ -84,65 +81,47 @@ class RemoteRunResult(NamedTuple):
 
 
 def run_over_link(
-    link: RobotInterface,
+    link: Plant,
     controller: SafetyController,
     trajectory: Trajectory,
     *,
     duration: float,
-    period: float,
     q0: FloatArray | None = None,
 ) -> tuple[RemoteRunResult, bool]:
-    """Run ``controller`` against ``link`` for ``duration`` [s] of robot time.
+    """Run ``controller`` against ``link`` for ``duration`` [s] on the engine.
 
-    The reference is sampled at the robot's clock (time since the first state). A
-    CommunicationFault trips the safety layer (``TripSource.COMMUNICATION``) and ends the
-    run: there is no robot left to command. Returns the result (with no link or server
-    counters filled in: ``link`` zeros, ``server`` None) and whether the run completed.
+    The link is the engine's plant: it keeps the robot's clock (one state per tick, held or
+    extrapolated by the link when a state is late), so the engine runs in simulated-time mode
+    and each ``step`` waits for the robot. A CommunicationFault trips the safety layer
+    (``TripSource.COMMUNICATION``) and ends the run. Returns the result (with no link or
+    server counters filled in: ``link`` zeros, ``server`` None) and whether the run completed.
 
     Args:
-        link: The robot (a UdpRobotLink, or any RobotInterface).
+        link: The robot (a UdpRobotLink, or any plant, for comparison).
         controller: The guarded controller.
         trajectory: The joint reference.
-        duration: Run length [s], at least one period.
-        period: The robot's tick period [s].
+        duration: Run length [s], a whole number of the link's periods.
         q0: Start joint positions [rad]; the reference at t = 0 by default.
     """
-    if not (math.isfinite(duration) and duration >= period > 0):
-        raise ValueError(f"duration must be at least one period ({period} s), got {duration}")
-    if link.dof != controller.dof or trajectory.dof != controller.dof:
-        raise DimensionMismatch("link/trajectory joints", (controller.dof,), (link.dof,))
-    ticks = round(duration / period)
-    n = controller.dof
-    start = trajectory.sample(0.0)
-    reading = link.reset(start.q if q0 is None else q0)
-    pass_wrench = bool(controller.requires & Capability.FT_SENSOR)
-    state = RobotState(reading.t, reading.q, reading.v, reading.wrench if pass_wrench else None)
-    controller.reset(state)
-    t0 = reading.t
-    t_log, arrival = np.empty(ticks), np.empty(ticks)
-    q_log, ref_log, tau_log = np.empty((ticks, n)), np.empty((ticks, n)), np.empty((ticks, n))
-    clock = time.perf_counter
-    fault: str | None = None
-    done = ticks
-    for k in range(ticks):
-        ref = trajectory.sample(reading.t - t0)
-        tau = controller.compute(state, ref).tau
-        t_log[k], q_log[k], ref_log[k], tau_log[k] = reading.t, reading.q, ref.q, tau
-        arrival[k] = clock()
-        try:
-            reading = link.step(tau)
-        except CommunicationFault as e:
-            fault = str(e)
-            controller.trip(TripSource.COMMUNICATION, fault, reading.t)
-            done = k + 1
-            break
-        state = RobotState(reading.t, reading.q, reading.v, reading.wrench if pass_wrench else None)
+    period = link.timestep
+    engine = control_loop(link, controller, trajectory, control_period=period)
+    run = engine.start(
+        initial_position(trajectory) if q0 is None else q0,
+        max_ticks=engine.ticks(duration),
+        record_log=True,
+    )
+    run.advance()
+    arrival = run.start_times_ns * 1e-9
+    outcome = run.finish()
+    log = outcome.log
+    if log is None:  # pragma: no cover - recorded above
+        raise RuntimeError("the engine recorded no log")
     result = RemoteRunResult(
-        t=t_log[:done], q=q_log[:done], q_ref=ref_log[:done], tau=tau_log[:done],
-        arrival=arrival[:done], period=period, fault=fault, trips=controller.trips,
+        t=log.t, q=log.q_measured, q_ref=log.q_ref, tau=log.tau,
+        arrival=arrival, period=period, fault=outcome.fault, trips=controller.trips,
         safety_state=controller.mode, link=LinkStatistics(*([0] * 9)), server=None,
     )  # fmt: skip
-    return result, fault is None
+    return result, outcome.fault is None
 
 
 def run_remote(
@@ -192,9 +171,7 @@ def run_remote(
             seed=seed,
         )
         try:
-            result, _ = run_over_link(
-                link, controller, trajectory, duration=duration, period=link.timestep, q0=q0
-            )
+            result, _ = run_over_link(link, controller, trajectory, duration=duration, q0=q0)
             counters = link.statistics
         finally:
             server_counters = link.close(shutdown_server=True)

@@ -24,6 +24,7 @@ from collections.abc import Sequence
 
 import numpy as np
 
+from roboctl.capability import Capability
 from roboctl.errors import SimulationDiverged
 from roboctl.models import robot_description
 from roboctl.models.description import RobotDescription
@@ -226,7 +227,7 @@ class RobotServer:
         self._last_heard = time.perf_counter()
         n = self._dof
         if kind == pk.Kind.HELLO:
-            flags = pk.FLAG_HAS_WRENCH if self.plant.measures_wrench else 0
+            flags = pk.FLAG_HAS_WRENCH if self.plant.provides & Capability.FT_SENSOR else 0
             info = pk.header(pk.Kind.INFO, n, session, 0, time.perf_counter(), flags)
             self._send(info + pk.INFO_EXTRA.pack(self.timestep), sender)
         elif kind == pk.Kind.RESET and dof == n:

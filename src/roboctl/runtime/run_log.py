@@ -29,6 +29,8 @@ _SERIES = (
     "compute_time",
     "task_position_ref",
     "task_rotation_ref",
+    "task_wrench_ref",
+    "task_normal",
     "wrench",
     "wrench_measured",
 )
@@ -56,6 +58,10 @@ class RunLog:
         task_position_ref: Tool position reference [m], world, (N, 3); NaN for joint tasks.
         task_rotation_ref: Tool orientation reference, row-major 3×3 rotation, (N, 9); NaN
             for joint tasks.
+        task_wrench_ref: Desired wrench the environment exerts on the tool [N, N·m], world
+            axes, linear first, (N, 6) (``TaskReference.wrench``); NaN where none was set.
+        task_normal: Unit contact-surface normal of the task reference, world, (N, 3); NaN
+            in free space.
         wrench: True wrench on the tool [N, N·m], world axes, linear first, (N, 6).
         wrench_measured: F/T sensor reading [N, N·m], (N, 6); NaN without a sensor.
         extras: Series the controller chose to log (e.g. an adaptive law's parameter
@@ -78,6 +84,8 @@ class RunLog:
     compute_time: FloatArray
     task_position_ref: FloatArray
     task_rotation_ref: FloatArray
+    task_wrench_ref: FloatArray
+    task_normal: FloatArray
     wrench: FloatArray
     wrench_measured: FloatArray
     extras: dict[str, FloatArray] = field(default_factory=dict)
@@ -98,6 +106,11 @@ class RunLog:
     def has_task(self) -> bool:
         """Whether the run tracked a tool (task-space) reference."""
         return bool(np.isfinite(self.task_position_ref).any())
+
+    @property
+    def has_contact_target(self) -> bool:
+        """Whether the task reference carried a contact normal and a desired wrench."""
+        return bool(np.isfinite(self.task_normal).any() and np.isfinite(self.task_wrench_ref).any())
 
     @property
     def velocity_error(self) -> FloatArray:

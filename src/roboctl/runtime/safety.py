@@ -5,17 +5,16 @@ from __future__ import annotations
 import logging
 import math
 import time
-from collections.abc import Callable
-from typing import ClassVar
+from collections.abc import Callable, Mapping
 
 import numpy as np
 
-from roboctl.controllers.controller import Capability, Controller
+from roboctl.controllers.controller import Capability, Controller, ReportsDiagnostics
 from roboctl.errors import DimensionMismatch, NonFiniteValue
 from roboctl.models.robot_model import RobotModel
 from roboctl.runtime.safety_events import SafetyState, SafetyTrip, TripSource
 from roboctl.runtime.safety_limits import SafetyLimits
-from roboctl.types import FloatArray, Reference, RobotState, TorqueCommand
+from roboctl.types import FloatArray, JointReference, Reference, RobotState, TorqueCommand
 
 logger = logging.getLogger(__name__)
 
@@ -60,8 +59,6 @@ class SafetyController:
         ValueError: If ``control_period`` is not a positive number of seconds.
     """
 
-    requires: ClassVar[Capability] = Capability.MODEL
-
     def __init__(
         self,
         inner: Controller,
@@ -86,9 +83,8 @@ class SafetyController:
         self.model = model
         self.limits = limits
         self.control_period = float(control_period)
-        # The protocol declares `requires` per class; a wrapper needs what its part needs, so
-        # the instance shadows the class value (the runtime reads `controller.requires`).
-        object.__setattr__(self, "requires", inner.requires)
+        # A wrapper needs what its part needs (and a model, which it is given).
+        self.requires = inner.requires | Capability.MODEL
         self._clock = clock
         n = model.dof
         self._shape = (n,)
@@ -217,7 +213,7 @@ class SafetyController:
                     f"{math.sqrt(moment_sq):.4g} N·m beyond the bounds "
                     f"{self.limits.force_max:g} N, {self.limits.moment_max:g} N·m",
                 )
-        if not math.isfinite(sum(ref.q.tolist()) + sum(ref.v.tolist()) + sum(ref.a.tolist())):
+        if not _finite_reference(ref):
             return self._trip(
                 state, TripSource.NON_FINITE, f"reference at t={ref.t:.6f} s is not finite"
             )
@@ -258,12 +254,10 @@ class SafetyController:
             tau = tau + wall
         return TorqueCommand(self._limit(tau))
 
-    def logged_series(self) -> dict[str, FloatArray]:
-        """The wrapped controller's logged series, if it logs any."""
-        logged = getattr(self.inner, "logged_series", None)
-        return {} if logged is None else dict(logged())
-
-    # --------------------------------------------------------------- state machine
+    def diagnostics(self) -> Mapping[str, FloatArray]:
+        """The wrapped law's per-tick diagnostics (empty if it declares none)."""
+        inner = self.inner
+        return inner.diagnostics() if isinstance(inner, ReportsDiagnostics) else {}
 
     def trip(self, source: TripSource, reason: str, t: float | None = None) -> None:
         """Report a fault seen outside the layer (a lost robot link, an executor overrun, an
@@ -391,3 +385,19 @@ class SafetyController:
             damping = self._zero
         hold = self.model.gravity(self._last_q) - damping
         return TorqueCommand(self._limit(hold))
+
+
+def _finite_reference(ref: Reference) -> bool:
+    """Whether every number of the reference is finite (a sum is NaN or inf if any is)."""
+    if isinstance(ref, JointReference):
+        return math.isfinite(sum(ref.q.tolist()) + sum(ref.v.tolist()) + sum(ref.a.tolist()))
+    total = (
+        float(ref.pose.translation.sum())
+        + float(ref.pose.rotation.sum())
+        + sum(ref.twist.tolist())
+        + sum(ref.acceleration.tolist())
+        + sum(ref.posture.tolist())
+    )
+    if ref.wrench is not None:
+        total += sum(ref.wrench.tolist())
+    return math.isfinite(total)

@@ -120,41 +120,55 @@ class TimingStatistics(NamedTuple):
 
 
 class TimingRecorder:
-    """Collects start/end times of one layer's executions, preallocated for a whole run.
+    """Collects start/end times of one layer's executions over a run (cheap to append to on
+    the hot path; the statistics are computed once, at the end).
 
     Args:
         name: Layer name.
         rate_hz: Nominal rate [Hz].
-        capacity: Most executions the run can have.
+        capacity: Most executions the run can have (a hint; the recorder grows past it).
     """
 
     def __init__(self, name: str, rate_hz: float, capacity: int) -> None:
+        del capacity  # lists grow; kept for the call sites' intent
         self.name = name
         self.rate_hz = float(rate_hz)
         self.period_ns = 1e9 / self.rate_hz
-        self._start: NDArray[np.int64] = np.zeros(capacity, dtype=np.int64)
-        self._compute: NDArray[np.int64] = np.zeros(capacity, dtype=np.int64)
-        self._overruns = 0
-        self.count = 0
+        self._start: list[int] = []
+        self._end: list[int] = []
+        self._deadline: list[int] = []
 
     def record(self, start_ns: int, end_ns: int, deadline_ns: int) -> None:
         """One execution from ``start_ns`` to ``end_ns`` that was due by ``deadline_ns``."""
-        i = self.count
-        self._start[i] = start_ns
-        self._compute[i] = end_ns - start_ns
-        if end_ns > deadline_ns:
-            self._overruns += 1
-        self.count = i + 1
+        self._start.append(start_ns)
+        self._end.append(end_ns)
+        self._deadline.append(deadline_ns)
+
+    def extend(
+        self,
+        start_ns: NDArray[np.int64],
+        end_ns: NDArray[np.int64],
+        deadline_ns: NDArray[np.int64],
+    ) -> None:
+        """Many executions at once (the engine's lockstep loop records them in bulk)."""
+        self._start.extend(start_ns.tolist())
+        self._end.extend(end_ns.tolist())
+        self._deadline.extend(deadline_ns.tolist())
+
+    @property
+    def count(self) -> int:
+        """Executions recorded."""
+        return len(self._start)
 
     @property
     def compute_ns(self) -> NDArray[np.int64]:
         """Compute time of each recorded execution [ns]."""
-        return self._compute[: self.count]
+        return np.array(self._end, dtype=np.int64) - np.array(self._start, dtype=np.int64)
 
     @property
     def start_ns(self) -> NDArray[np.int64]:
         """Start time of each recorded execution [ns] on the executor's clock."""
-        return self._start[: self.count]
+        return np.array(self._start, dtype=np.int64)
 
     def summary(self, *, scheduled: int, real_time: bool) -> LayerTiming:
         """Statistics over the recorded executions.
@@ -173,6 +187,7 @@ class TimingRecorder:
             period_error_us = np.zeros(n - 1)
         else:
             period_error_us = np.empty(0)
+        overruns = int((np.array(self._end) > np.array(self._deadline)).sum()) if n else 0
         pe50, pe99, pemax = _percentiles(period_error_us)
         c50, c99, cmax = _percentiles(compute_us)
         return LayerTiming(
@@ -180,7 +195,7 @@ class TimingRecorder:
             rate_hz=self.rate_hz,
             ticks=n,
             deadline_misses=max(scheduled - n, 0),
-            overruns=self._overruns,
+            overruns=overruns,
             period_error_us_p50=pe50,
             period_error_us_p99=pe99,
             period_error_us_max=pemax,

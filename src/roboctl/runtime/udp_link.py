@@ -13,10 +13,10 @@ from types import TracebackType
 import numpy as np
 
 from roboctl._validation import ArrayLike, as_vector
-from roboctl.errors import RoboctlError
+from roboctl.capability import Capability
+from roboctl.errors import CommunicationFault, RoboctlError
 from roboctl.runtime import _udp_packets as pk
 from roboctl.runtime.link_statistics import LinkStatistics, ServerStatistics
-from roboctl.runtime.robot_interface import CommunicationFault
 from roboctl.types import FloatArray, SensorReading
 
 logger = logging.getLogger(__name__)
@@ -26,7 +26,7 @@ _MAX_DRAIN = 64
 
 
 class UdpRobotLink:
-    """A remote robot (``roboctl.runtime.robot_server``) as a :class:`RobotInterface`.
+    """A remote robot (``roboctl.runtime.robot_server``) as a :class:`~roboctl.plants.plant.Plant`.
 
     The server keeps the clock, as Franka's FCI does: it sends one STATE per tick; ``step``
     sends one COMMAND answering the newest state and returns the next state. Faults:
@@ -125,9 +125,9 @@ class UdpRobotLink:
         return self._dof
 
     @property
-    def measures_wrench(self) -> bool:
-        """Whether the remote robot has a force/torque sensor."""
-        return self._measures_wrench
+    def provides(self) -> Capability:
+        """``FT_SENSOR`` when the remote robot has a force/torque sensor, else ``NONE``."""
+        return Capability.FT_SENSOR if self._measures_wrench else Capability.NONE
 
     @property
     def faulted(self) -> str | None:

@@ -1,8 +1,10 @@
 """Joint-space and task-space references.
 
-Joint trajectories are sampled as :class:`roboctl.types.Reference`; Cartesian ones (in
+Joint trajectories are sampled as :class:`roboctl.types.JointReference`; Cartesian ones (in
 :mod:`roboctl.trajectories.cartesian`) as :class:`roboctl.types.CartesianReference`, and
-:class:`TaskSpaceTrajectory` carries one inside the other for task-space controllers.
+:class:`TaskSpaceTrajectory` turns a Cartesian one into the
+:class:`roboctl.types.TaskReference` task-space controllers track (with the null-space
+posture and, for contact, the surface normal and the desired wrench).
 """
 
 from roboctl.trajectories.cubic import CubicTrajectory

@@ -11,9 +11,10 @@ from bisect import bisect_right
 
 import numpy as np
 
+from roboctl.capability import Capability
 from roboctl.models.limits import JointLimits
 from roboctl.trajectories._limit_check import Extremes, check_dof, check_extremes
-from roboctl.types import FloatArray, Reference
+from roboctl.types import FloatArray, JointReference
 
 
 class PiecewisePolynomial:
@@ -30,6 +31,9 @@ class PiecewisePolynomial:
         q_before: Positions [rad] held before the start; default: the value at ``breaks[0]``.
         q_after: Positions [rad] held after the end; default: the value at ``breaks[-1]``.
     """
+
+    #: What the trajectory gives a controller: a joint reference every tick.
+    provides: Capability = Capability.JOINT_REFERENCE
 
     def __init__(
         self,
@@ -108,14 +112,14 @@ class PiecewisePolynomial:
             result = shifted
         return result
 
-    def sample(self, t: float) -> Reference:
+    def sample(self, t: float) -> JointReference:
         """Reference at time ``t`` [s]; rest outside ``[t_start, t_end]``."""
         if t < self._t_start:
             q, zeros = self._before
-            return Reference(t=t, q=q, v=zeros, a=zeros)
+            return JointReference(t=t, q=q, v=zeros, a=zeros)
         if t > self._t_end:
             q, zeros = self._after
-            return Reference(t=t, q=q, v=zeros, a=zeros)
+            return JointReference(t=t, q=q, v=zeros, a=zeros)
         k = bisect_right(self._breaks_list, t) - 1
         if k > self._last:
             k = self._last  # t == t_end belongs to the last segment
@@ -125,7 +129,7 @@ class PiecewisePolynomial:
             powers.append(powers[-1] * u)
         r = self._matrices[k] @ np.array(powers)
         n = self._n
-        return Reference(t=t, q=r[:n], v=r[n : 2 * n], a=r[2 * n :])
+        return JointReference(t=t, q=r[:n], v=r[n : 2 * n], a=r[2 * n :])
 
     def extremes(self, order: int) -> Extremes:
         """Exact per-joint extremes of the ``order``-th derivative (0: q, 1: v, 2: a).

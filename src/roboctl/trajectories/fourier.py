@@ -8,11 +8,12 @@ import numpy as np
 from numpy.typing import NDArray
 
 from roboctl._validation import ArrayLike
+from roboctl.capability import Capability
 from roboctl.errors import NonFiniteValue
 from roboctl.models.limits import JointLimits
 from roboctl.trajectories._arguments import joint_vector
 from roboctl.trajectories._limit_check import Extremes, check_dof, check_extremes
-from roboctl.types import FloatArray, Reference
+from roboctl.types import FloatArray, JointReference
 
 IndexArray = NDArray[np.intp]
 
@@ -52,6 +53,9 @@ class FourierTrajectory:
             highest harmonic (step ``1 / (32 N base_frequency)`` [s]) and then polished by
             Newton's method on the next derivative, so they are exact to rounding.
     """
+
+    #: What the trajectory gives a controller: a joint reference every tick.
+    provides: Capability = Capability.JOINT_REFERENCE
 
     def __init__(
         self,
@@ -205,11 +209,11 @@ class FourierTrajectory:
         """``inf``: the reference is periodic and never settles."""
         return math.inf
 
-    def sample(self, t: float) -> Reference:
+    def sample(self, t: float) -> JointReference:
         """Reference at time ``t`` [s]."""
         r = self._matrix @ np.sin(self._rate * t + self._shift)
         n = self._n
-        return Reference(t=t, q=r[:n], v=r[n : 2 * n], a=r[2 * n :])
+        return JointReference(t=t, q=r[:n], v=r[n : 2 * n], a=r[2 * n :])
 
     def extremes(self, order: int) -> Extremes:
         """Per-joint lowest and highest value over one period of q (``order`` 0) [rad],

@@ -10,9 +10,10 @@ import numpy as np
 import ruckig
 
 from roboctl._validation import ArrayLike, as_vector, broadcast_vector
+from roboctl.capability import Capability
 from roboctl.errors import RoboctlError
 from roboctl.models.limits import JointLimits
-from roboctl.types import FloatArray, Reference
+from roboctl.types import FloatArray, JointReference
 
 # How far (in control cycles) a sample time may sit from the grid and still count as on it:
 # k·dt computed in floating point is within ~1e-12 cycles of k; anything further is a caller
@@ -82,6 +83,9 @@ class OnlineTrajectory:
         t_start: Time [s] of the first cycle.
     """
 
+    #: What the trajectory gives a controller: a joint reference every tick.
+    provides: Capability = Capability.JOINT_REFERENCE
+
     def __init__(
         self,
         limits: JointLimits,
@@ -138,7 +142,7 @@ class OnlineTrajectory:
         self._cycle = 0
         self._target_cycle = 0
         self._target_duration = 0.0
-        self._last = Reference(t=self.t_start, q=q, v=v, a=a)
+        self._last = JointReference(t=self.t_start, q=q, v=v, a=a)
         self.set_target(q)
 
     def _motion_limit(
@@ -212,10 +216,10 @@ class OnlineTrajectory:
         return self.t_start + self._target_cycle * self._dt + self._target_duration
 
     @property
-    def target(self) -> Reference:
+    def target(self) -> JointReference:
         """The current target state ``(q*, q̇*, q̈*)``, stamped with the time it is reached."""
         inp = self._input
-        return Reference(
+        return JointReference(
             t=self.duration,
             q=np.array(inp.target_position),
             v=np.array(inp.target_velocity),
@@ -275,7 +279,7 @@ class OnlineTrajectory:
                     "or one further from the limit"
                 )
 
-    def sample(self, t: float) -> Reference:
+    def sample(self, t: float) -> JointReference:
         """Advance by whole control cycles up to ``t`` [s] and return the state there.
 
         Raises:
@@ -306,7 +310,7 @@ class OnlineTrajectory:
                 )
             out.pass_to_input(inp)
             self._cycle += 1
-        self._last = Reference(
+        self._last = JointReference(
             t=t,
             q=np.array(inp.current_position),
             v=np.array(inp.current_velocity),

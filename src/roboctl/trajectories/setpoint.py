@@ -5,11 +5,15 @@ from __future__ import annotations
 import numpy as np
 
 from roboctl._validation import ArrayLike, as_vector
-from roboctl.types import Reference
+from roboctl.capability import Capability
+from roboctl.types import JointReference
 
 
 class Setpoint:
     """Hold joint positions ``q`` [rad] at rest, forever (a regulation task)."""
+
+    #: What the trajectory gives a controller: a joint reference every tick.
+    provides: Capability = Capability.JOINT_REFERENCE
 
     def __init__(self, q: ArrayLike) -> None:
         q_array = np.asarray(q, dtype=float)
@@ -26,6 +30,6 @@ class Setpoint:
         """0: the reference never changes."""
         return 0.0
 
-    def sample(self, t: float) -> Reference:
+    def sample(self, t: float) -> JointReference:
         """The setpoint, at rest."""
-        return Reference(t=t, q=self.q, v=self._zeros, a=self._zeros)
+        return JointReference(t=t, q=self.q, v=self._zeros, a=self._zeros)

@@ -7,10 +7,11 @@ import math
 import numpy as np
 
 from roboctl._validation import ArrayLike, broadcast_vector
+from roboctl.capability import Capability
 from roboctl.models.limits import JointLimits
 from roboctl.trajectories._arguments import joint_vector
 from roboctl.trajectories._limit_check import Extremes, check_dof, check_extremes
-from roboctl.types import Reference
+from roboctl.types import JointReference
 
 
 class SinusoidTrajectory:
@@ -31,6 +32,9 @@ class SinusoidTrajectory:
         TrajectoryLimitViolation: If the motion breaks a joint limit. Exact: over a period
             every phase occurs, so the extremes are ``q0 ± |A|``, ``±|A| ω`` and ``±|A| ω²``.
     """
+
+    #: What the trajectory gives a controller: a joint reference every tick.
+    provides: Capability = Capability.JOINT_REFERENCE
 
     def __init__(
         self,
@@ -82,11 +86,11 @@ class SinusoidTrajectory:
         """``inf``: the reference is periodic and never settles."""
         return math.inf
 
-    def sample(self, t: float) -> Reference:
+    def sample(self, t: float) -> JointReference:
         """Reference at time ``t`` [s]."""
         r = self._offset + self._gain * np.sin(self._rate * t + self._shift)
         n = self._n
-        return Reference(t=t, q=r[:n], v=r[n : 2 * n], a=r[2 * n :])
+        return JointReference(t=t, q=r[:n], v=r[n : 2 * n], a=r[2 * n :])
 
     def extremes(self, order: int) -> Extremes:
         """Per-joint lowest and highest value over all time of q (``order`` 0) [rad], q̇ (1)

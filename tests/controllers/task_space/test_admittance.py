@@ -3,14 +3,12 @@ admittance ODE, and an inner position loop makes the robot follow it."""
 
 from __future__ import annotations
 
-from typing import ClassVar
-
 import numpy as np
 import pinocchio as pin
 import pytest
 from scipy.integrate import solve_ivp
 
-from roboctl.controllers import Capability
+from roboctl.controllers import Capability, PDGains, PDGravityController
 from roboctl.controllers.task_space import (
     AdmittanceController,
     AdmittanceGains,
@@ -26,10 +24,10 @@ from roboctl.models import load_robot, robot_description
 from roboctl.plants import ForceTorqueSensor, MujocoPlant
 from roboctl.runtime import simulate
 from roboctl.trajectories.task_space import PoseHold, TaskSpaceTrajectory
-from roboctl.types import CartesianReference, Reference, RobotState, TorqueCommand
+from roboctl.types import CartesianReference, Reference, RobotState, TaskReference, TorqueCommand
 
 from ...conftest import ROBOTS
-from .helpers import check_task_space_controller
+from .helpers import check_task_space_controller, random_task_reference
 
 PERIOD = 1e-3
 WRENCH = np.array([5.0, -4.0, 6.0, 0.3, -0.2, 0.25])  # [N, N·m]
@@ -106,7 +104,7 @@ def test_coupled_gains_match_an_independent_integrator():
 class Recording:
     """An inner controller that remembers the tool reference it was asked to track."""
 
-    requires: ClassVar[Capability] = Capability.MODEL
+    requires: Capability = Capability.MODEL | Capability.TASK_REFERENCE
 
     def __init__(self, inner: CartesianImpedanceController) -> None:
         self.inner = inner
@@ -123,9 +121,9 @@ class Recording:
         self.poses = []
 
     def compute(self, state: RobotState, ref: Reference) -> TorqueCommand:
-        """The wrapped law; records ``ref.task.pose``."""
-        assert ref.task is not None
-        self.poses.append(ref.task.pose)
+        """The wrapped law; records ``ref.pose``."""
+        assert isinstance(ref, TaskReference)
+        self.poses.append(ref.pose)
         return self.inner.compute(state, ref)
 
 
@@ -161,15 +159,49 @@ def test_the_robot_tracks_the_compliant_reference_within_a_millimetre():
     np.testing.assert_allclose(settled, WRENCH[:3] / np.diag(gains.stiffness)[:3], rtol=1e-3)
 
 
+def test_the_inner_loop_gets_the_task_reference_with_the_compliant_motion(rng):
+    # Only pose, twist and acceleration are rewritten: the posture, the desired wrench and the
+    # normal reach the inner loop as given, and the motion is the shaper's, bit for bit.
+    model = load_robot("panda")
+    gains = AdmittanceGains.defaults(model)
+    recording = Recording(stiff_inner(model))
+    controller = AdmittanceController(recording, gains, PERIOD)
+    state = RobotState(0.0, model.home, np.zeros(7), WRENCH)
+    ref = random_task_reference(model, rng, 0.0, model.home)
+    shaper = AdmittanceShaper(gains, PERIOD)
+    controller.reset(state)
+    for _ in range(3):
+        controller.compute(state, ref)
+        expected = shaper.update(ref, WRENCH)
+    compliant = controller.compliant_reference
+    assert isinstance(compliant, TaskReference)
+    assert recording.poses[-1] is compliant.pose
+    assert compliant.posture is ref.posture
+    assert compliant.wrench is ref.wrench
+    assert compliant.normal is ref.normal
+    np.testing.assert_array_equal(compliant.pose.homogeneous, expected.pose.homogeneous)
+    np.testing.assert_array_equal(compliant.twist, expected.twist)
+    np.testing.assert_array_equal(compliant.acceleration, expected.acceleration)
+    # And the wrench did move it (F h² / m ≈ 4e-6 m after two periods): a change to see.
+    offset = compliant.pose.translation - ref.pose.translation
+    assert np.abs(offset).max() > 1e-6
+
+
 def test_requires_is_what_the_composition_needs():
     model = load_robot("panda")
     gains = AdmittanceGains.defaults(model)
     around_cartesian = AdmittanceController(stiff_inner(model), gains, PERIOD)
-    assert around_cartesian.requires == Capability.MODEL | Capability.FT_SENSOR
+    needs = Capability.MODEL | Capability.FT_SENSOR | Capability.TASK_REFERENCE
+    assert around_cartesian.requires == needs
     around_impedance = AdmittanceController(
         ImpedanceController(model, ImpedanceGains.defaults(model)), gains, PERIOD
     )
-    assert around_impedance.requires == Capability.MODEL | Capability.FT_SENSOR
+    assert around_impedance.requires == needs
+    # Per instance, from the inner loop: not a value the class carries.
+    assert "requires" not in vars(around_cartesian)
+    with pytest.raises(TypeError, match="task-space controller"):
+        AdmittanceController(PDGravityController(model, PDGains.critically_damped(model)), gains,
+                             PERIOD)  # fmt: skip
     description = robot_description("panda")
     trajectory = TaskSpaceTrajectory(PoseHold(model.frame_pose(model.home)), model.home)
     with pytest.raises(RoboctlError, match=r"requires .*FT_SENSOR"):

@@ -17,7 +17,7 @@ from roboctl.models import load_robot, robot_description
 from roboctl.plants import MujocoPlant
 from roboctl.runtime import simulate
 from roboctl.trajectories.task_space import PoseHold, TaskSpaceTrajectory
-from roboctl.types import Reference, RobotState
+from roboctl.types import JointReference, RobotState
 
 from ...conftest import ROBOTS, random_configuration
 from .helpers import check_task_space_controller, random_task_reference, tool_error
@@ -83,11 +83,11 @@ def test_the_law_is_the_formula_term_by_term(rng):
             terms = model.at(q, v)
             osc = terms.operational_space()
             J = osc.J
-            error = -tool_error(model, q, ref.task.pose)
-            wrench = gains.stiffness @ error + gains.damping @ (ref.task.twist - J @ v)
+            error = -tool_error(model, q, ref.pose)
+            wrench = gains.stiffness @ error + gains.damping @ (ref.twist - J @ v)
             bias = terms.h if coriolis is CoriolisCompensation.CORIOLIS else terms.g
             N = np.eye(7) - J.T @ osc.J_bar.T
-            posture = gains.nullspace_stiffness * (ref.q - q) - gains.nullspace_damping * v
+            posture = gains.nullspace_stiffness * (ref.posture - q) - gains.nullspace_damping * v
             expected = J.T @ wrench + bias + N @ posture
             tau = controller.compute(RobotState(0.0, q, v), ref).tau
             np.testing.assert_allclose(tau, expected, atol=1e-9 * np.abs(expected).max())
@@ -163,12 +163,14 @@ def test_defaults_are_critically_damped_and_redundancy_aware():
     assert gains.nullspace_stiffness.shape == (7,)
 
 
-def test_a_reference_without_a_task_is_a_one_line_error():
+def test_a_joint_reference_is_a_one_line_error():
     model = load_robot("panda")
     controller = CartesianImpedanceController(model, CartesianImpedanceGains.defaults(model))
-    ref = Reference(0.0, model.home, np.zeros(7), np.zeros(7))
-    with pytest.raises(MissingTaskReference, match="TaskSpaceTrajectory"):
+    ref = JointReference(0.0, model.home, np.zeros(7), np.zeros(7))
+    with pytest.raises(MissingTaskReference, match="TaskSpaceTrajectory") as info:
         controller.compute(RobotState(0.0, model.home, np.zeros(7)), ref)
+    assert "CartesianImpedanceController needs a task reference" in str(info.value)
+    assert "\n" not in str(info.value)
 
 
 @pytest.mark.parametrize("robot", ROBOTS)

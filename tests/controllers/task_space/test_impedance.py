@@ -123,11 +123,11 @@ def test_the_law_is_the_formula_term_by_term(rng):
         terms = model.at(q, v)
         osc = terms.operational_space()
         J, J_bar = osc.J, osc.J_bar
-        e = tool_error(model, q, ref.task.pose)
-        x_dd = ref.task.acceleration + np.linalg.solve(
-            gains.inertia, wrench - gains.damping @ (J @ v - ref.task.twist) - gains.stiffness @ e
+        e = tool_error(model, q, ref.pose)
+        x_dd = ref.acceleration + np.linalg.solve(
+            gains.inertia, wrench - gains.damping @ (J @ v - ref.twist) - gains.stiffness @ e
         )
-        a0 = gains.posture_stiffness * (ref.q - q) - gains.posture_damping * v
+        a0 = gains.posture_stiffness * (ref.posture - q) - gains.posture_damping * v
         a = J_bar @ (x_dd - terms.frame_bias_acceleration_world()) + (np.eye(7) - J_bar @ J) @ a0
         expected = terms.M @ a + terms.h - J.T @ wrench
         tau = controller.compute(RobotState(0.0, q, v, wrench), ref).tau

@@ -16,7 +16,7 @@ from roboctl.models import load_robot, robot_description
 from roboctl.plants import MujocoPlant, RigidBodyPlant
 from roboctl.runtime import simulate
 from roboctl.trajectories import QuinticTrajectory, Setpoint
-from roboctl.types import RobotState
+from roboctl.types import JointReference, RobotState
 
 from ...conftest import ROBOTS, random_configuration
 from ..test_conformance import check_controller
@@ -86,12 +86,10 @@ def test_the_law_is_the_formula_term_by_term(rng):
         rng.uniform(-1, 1, 7),
         rng.uniform(-1, 1, 7),
     )
-    from roboctl.types import Reference
-
     terms = model.at(q, v)
     expected = (gains.stiffness * (ref_q - q) + gains.damping * (ref_v - v) + terms.M @ ref_a
                 + terms.C @ ref_v + terms.g)  # fmt: skip
-    tau = controller.compute(RobotState(0.0, q, v), Reference(0.0, ref_q, ref_v, ref_a)).tau
+    tau = controller.compute(RobotState(0.0, q, v), JointReference(0.0, ref_q, ref_v, ref_a)).tau
     np.testing.assert_allclose(tau, expected, atol=1e-9 * np.abs(expected).max())
 
 

@@ -6,8 +6,7 @@ import numpy as np
 import pinocchio as pin
 import pytest
 
-from roboctl.controllers import Capability, Controller
-from roboctl.controllers.task_space.missing_task_reference import MissingTaskReference
+from roboctl.controllers.references import MissingTaskReference
 from roboctl.controllers.task_space.null_space import (
     PANDA_CAPSULES,
     JointLimitAvoidance,
@@ -22,9 +21,10 @@ from roboctl.controllers.task_space.operational_space import (
 from roboctl.errors import DimensionMismatch, InvalidGains, UnknownName
 from roboctl.models import RobotModel, load_robot
 from roboctl.plants import RigidBodyPlant
-from roboctl.types import CartesianReference, FloatArray, Reference, RobotState
+from roboctl.types import FloatArray, JointReference, RobotState, TaskReference
 
 from ...conftest import ROBOTS, random_configuration
+from .helpers import check_task_space_controller
 
 
 class ConstantTorque:
@@ -41,17 +41,16 @@ class ConstantTorque:
         return self.tau.copy()
 
 
-def hold(model: RobotModel, pose: pin.SE3, posture: FloatArray, t: float = 0.0) -> Reference:
+def hold(model: RobotModel, pose: pin.SE3, posture: FloatArray, t: float = 0.0) -> TaskReference:
     """A reference that holds the tool at ``pose`` with null-space posture ``posture``."""
     zeros = np.zeros(6)
-    task = CartesianReference(t=t, pose=pose, twist=zeros, acceleration=zeros)
-    return Reference(t=t, q=posture, v=np.zeros(model.dof), a=np.zeros(model.dof), task=task)
+    return TaskReference(t=t, pose=pose, twist=zeros, acceleration=zeros, posture=posture)
 
 
 def run_hold(
     model: RobotModel,
     controller: OperationalSpaceController,
-    reference: Reference,
+    reference: TaskReference,
     q0: FloatArray,
     *,
     duration: float,
@@ -91,8 +90,8 @@ def test_torque_is_khatibs_law_built_from_operational_space_terms(panda, rng):
         v = rng.uniform(-1, 1, 7)
         pose = panda.frame_pose(q)
         target = pin.SE3(pin.exp3(rng.uniform(-0.2, 0.2, 3)) @ pose.rotation, pose.translation)
-        task = CartesianReference(0.0, target, rng.normal(size=6), rng.normal(size=6))
-        ref = Reference(0.0, random_configuration(panda, rng), np.zeros(7), np.zeros(7), task)
+        ref = TaskReference(0.0, target, rng.normal(size=6), rng.normal(size=6),
+                            random_configuration(panda, rng))  # fmt: skip
         state = RobotState(0.0, q, v)
         tau = controller.compute(state, ref).tau
 
@@ -106,7 +105,7 @@ def test_torque_is_khatibs_law_built_from_operational_space_terms(panda, rng):
             ]
         )
         gains = controller.gains
-        x_ddot = task.acceleration + gains.kd * (task.twist - osc.J @ v) + gains.kp * e
+        x_ddot = ref.acceleration + gains.kd * (ref.twist - osc.J @ v) + gains.kp * e
         F = osc.Lambda @ x_ddot + osc.mu + osc.p
         N = np.eye(7) - osc.J.T @ osc.J_bar.T
         tau0 = sum(t.torque(terms, state, ref) for t in tasks)
@@ -131,8 +130,7 @@ def test_null_space_torque_changes_the_joints_but_not_the_tool_acceleration(robo
         state = RobotState(0.0, q, v)
         pose = model.frame_pose(q)
         target = pin.SE3(pose.rotation, pose.translation + rng.uniform(-0.05, 0.05, 3))
-        task = CartesianReference(0.0, target, rng.normal(size=6), rng.normal(size=6))
-        ref = Reference(0.0, q, np.zeros(model.dof), np.zeros(model.dof), task)
+        ref = TaskReference(0.0, target, rng.normal(size=6), rng.normal(size=6), q)
         tau0 = rng.uniform(-20, 20, model.dof)
         pushed = OperationalSpaceController(model, gains, null_space_tasks=(ConstantTorque(tau0),))
         terms = model.at(q, v)
@@ -233,50 +231,11 @@ def test_torque_stays_finite_and_bounded_at_the_stretched_elbow(panda):
 # ------------------------------------------------------------------ conformance and errors
 
 
-def check_task_space_conformance(controller: Controller, model: RobotModel, rng) -> None:
-    """check_controller of tests/controllers/test_conformance.py, with tool references."""
-    assert isinstance(controller, Controller)
-    assert isinstance(type(controller).requires, Capability)
-    assert controller.dof == model.dof
-    cases = []
-    for k in range(5):
-        q = random_configuration(model, rng)
-        pose = model.frame_pose(q)
-        target = pin.SE3(
-            pin.exp3(rng.uniform(-0.1, 0.1, 3)) @ pose.rotation,
-            pose.translation + rng.uniform(-0.05, 0.05, 3),
-        )
-        task = CartesianReference(k * 1e-3, target, rng.uniform(-0.2, 0.2, 6), rng.normal(size=6))
-        state = RobotState(k * 1e-3, q, rng.uniform(-1, 1, model.dof))
-        ref = Reference(
-            k * 1e-3,
-            random_configuration(model, rng),
-            np.zeros(model.dof),
-            np.zeros(model.dof),
-            task,
-        )
-        cases.append((state, ref))
-
-    def run() -> list[np.ndarray]:
-        controller.reset(cases[0][0])
-        return [controller.compute(s, r).tau.copy() for s, r in cases]
-
-    first = run()
-    controller.reset(cases[0][0])  # twice: idempotent
-    second = run()
-    for tau_a, tau_b in zip(first, second, strict=True):
-        assert tau_a.shape == (model.dof,)
-        assert np.isfinite(tau_a).all()
-        np.testing.assert_array_equal(tau_a, tau_b)
-    with pytest.raises(DimensionMismatch):
-        controller.reset(RobotState(0.0, np.zeros(model.dof + 1), np.zeros(model.dof + 1)))
-
-
 @pytest.mark.parametrize("robot", ROBOTS)
 def test_conforms_with_default_null_space(robot, rng):
     model = load_robot(robot)
     controller = OperationalSpaceController(model, OperationalSpaceGains.defaults(model))
-    check_task_space_conformance(controller, model, rng)
+    check_task_space_controller(controller, model, rng)
 
 
 def test_conforms_with_every_null_space_task(panda, rng):
@@ -289,12 +248,12 @@ def test_conforms_with_every_null_space_task(panda, rng):
     controller = OperationalSpaceController(
         panda, OperationalSpaceGains.defaults(panda), null_space_tasks=tasks
     )
-    check_task_space_conformance(controller, panda, rng)
+    check_task_space_controller(controller, panda, rng)
 
 
-def test_a_reference_without_tool_target_is_a_one_line_error(panda):
+def test_a_joint_reference_is_a_one_line_error(panda):
     controller = OperationalSpaceController(panda, OperationalSpaceGains.defaults(panda))
-    ref = Reference(0.0, panda.home, np.zeros(7), np.zeros(7))
+    ref = JointReference(0.0, panda.home, np.zeros(7), np.zeros(7))
     with pytest.raises(MissingTaskReference, match="OperationalSpaceController needs") as info:
         controller.compute(RobotState(0.0, panda.home, np.zeros(7)), ref)
     assert "\n" not in str(info.value)

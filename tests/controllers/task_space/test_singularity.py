@@ -22,8 +22,9 @@ from roboctl.controllers.task_space import (
 from roboctl.models import load_robot, robot_description
 from roboctl.plants import ForceTorqueSensor, MujocoPlant
 from roboctl.runtime import simulate
+from roboctl.trajectories import Setpoint
 from roboctl.trajectories.task_space import PoseHold, TaskSpaceTrajectory
-from roboctl.types import CartesianReference, Reference, RobotState
+from roboctl.types import JointReference, RobotState, TaskReference
 
 # Panda with the elbow stretched to its limit (q4 = −0.0698 rad) and the upper arm upright
 # (q2 = 0), wrist straight (q6 = 0): the smallest singular value of J is 0.04 (vs ≈ 0.3 at
@@ -46,15 +47,18 @@ def build(law: str, model):
 
 def run_towards_the_singularity(robot: str, q: np.ndarray, law: str) -> np.ndarray:
     """0.5 s holding a target 2 cm further out (unreachable along the lost direction) while a
-    small wrench pushes; the commanded torques."""
+    small wrench pushes — joint impedance holds the joints at ``q`` instead; the commanded
+    torques."""
     description = robot_description(robot)
     model = description.build_model()
     pose = model.frame_pose(q)
     target = pin.SE3(pose.rotation, pose.translation + np.array([0.01, 0.0, 0.02]))
     plant = MujocoPlant(description, force_sensor=ForceTorqueSensor())
     plant.set_external_wrench(np.array([1.0, -1.0, 2.0, 0.05, 0.05, -0.05]))
-    log = simulate(plant, build(law, model), TaskSpaceTrajectory(PoseHold(target), q),
-                   duration=0.5, q0=q)  # fmt: skip
+    reference = (
+        Setpoint(q) if law == "joint_impedance" else TaskSpaceTrajectory(PoseHold(target), q)
+    )
+    log = simulate(plant, build(law, model), reference, duration=0.5, q0=q)
     return log.tau / model.limits.torque_max
 
 
@@ -89,9 +93,13 @@ def test_at_an_exact_singularity_every_tick_is_finite_and_bounded(law, robot, q,
     for k in range(5):
         state = RobotState(0.0, q, rng.uniform(-0.5, 0.5, model.dof), rng.uniform(-5, 5, 6))
         target = pin.SE3(pose.rotation, pose.translation + rng.uniform(-0.02, 0.02, 3))
-        task = CartesianReference(0.0, target, rng.uniform(-0.1, 0.1, 6), np.zeros(6))
+        twist, zeros = rng.uniform(-0.1, 0.1, 6), np.zeros(model.dof)
+        ref = (
+            JointReference(0.0, q, zeros, zeros)
+            if law == "joint_impedance"
+            else TaskReference(0.0, target, twist, np.zeros(6), q)
+        )
         controller.reset(state)
-        ref = Reference(0.0, q, np.zeros(model.dof), np.zeros(model.dof), task)
         tau = controller.compute(state, ref).tau
         assert np.isfinite(tau).all()
         assert np.abs(tau).max() < 1e4, k

@@ -24,13 +24,14 @@ import enum
 import math
 import weakref
 from dataclasses import dataclass
-from typing import ClassVar
 
 import numpy as np
 import pinocchio as pin
 
-from roboctl._validation import ArrayLike, as_vector
+from roboctl._validation import ArrayLike, as_vector, check_state, positive_period
 from roboctl.controllers.controller import Capability
+from roboctl.controllers.gains import _broadcast_fields, _gain_vector, _positive_number
+from roboctl.controllers.references import joint_reference
 from roboctl.errors import DimensionMismatch, InvalidGains
 from roboctl.models.robot_model import RobotModel
 from roboctl.types import FloatArray, Reference, RobotState, TorqueCommand
@@ -186,8 +187,8 @@ class AdaptiveGains:
     adaptation_gain: FloatArray
 
     def __post_init__(self) -> None:
-        bandwidth = _positive_vector("bandwidth", self.bandwidth)
-        damping = _positive_vector("damping", self.damping)
+        bandwidth = _gain_vector("bandwidth", self.bandwidth, allow_zero=False)
+        damping = _gain_vector("damping", self.damping, allow_zero=False)
         gamma = np.asarray(self.adaptation_gain, dtype=float)
         if gamma.ndim > 2 or (gamma.ndim == 2 and gamma.shape[0] != gamma.shape[1]):
             raise InvalidGains(
@@ -214,10 +215,7 @@ class AdaptiveGains:
     def for_robot(self, dof: int, parameters: int) -> AdaptiveGains:
         """The gains broadcast to ``dof`` joints and ``parameters`` adapted parameters;
         InvalidGains naming the field that does not fit."""
-        for name in ("bandwidth", "damping"):
-            size = getattr(self, name).size
-            if size not in (1, dof):
-                raise InvalidGains(name, f"has {size} entries for a robot with {dof} joints")
+        joint_fields = _broadcast_fields(self, ("bandwidth", "damping"), dof)
         gamma = self.adaptation_gain
         if gamma.ndim == 1 and gamma.size not in (1, parameters):
             raise InvalidGains(
@@ -229,8 +227,7 @@ class AdaptiveGains:
                 f"is {gamma.shape[0]}×{gamma.shape[0]} for {parameters} adapted parameters",
             )
         return AdaptiveGains(
-            bandwidth=np.broadcast_to(self.bandwidth, dof).copy(),
-            damping=np.broadcast_to(self.damping, dof).copy(),
+            **joint_fields,
             adaptation_gain=gamma if gamma.ndim == 2 else np.broadcast_to(gamma, parameters),
         )
 
@@ -260,8 +257,7 @@ class AdaptiveGains:
             adaptation_gain: ``Γ`` for every adapted parameter; default: scaled as above.
             q: Configuration [rad] whose inertia and gravity set the scales.
         """
-        if not (math.isfinite(bandwidth) and bandwidth > 0):
-            raise InvalidGains("bandwidth", f"must be positive, got {bandwidth}")
+        bandwidth = _positive_number("bandwidth", bandwidth)
         q = model.home if q is None else model.check_q(q)
         damping = 2.0 * bandwidth * np.diag(model.mass_matrix(q))
         if adaptation_gain is None:
@@ -276,17 +272,6 @@ class AdaptiveGains:
             damping=damping,
             adaptation_gain=np.asarray(adaptation_gain, dtype=float),
         )
-
-
-def _positive_vector(field: str, value: ArrayLike) -> FloatArray:
-    array = np.atleast_1d(np.asarray(value, dtype=float))
-    if array.ndim != 1 or array.size == 0:
-        raise InvalidGains(field, f"must be a scalar or a 1-D array, got shape {array.shape}")
-    if not np.isfinite(array).all():
-        raise InvalidGains(field, f"must be finite, got {array.tolist()}")
-    if not (array > 0).all():
-        raise InvalidGains(field, f"must be positive, got {array.tolist()}")
-    return array
 
 
 class AdaptiveController:
@@ -320,7 +305,7 @@ class AdaptiveController:
             per tick: turn off for long runs).
     """
 
-    requires: ClassVar[Capability] = Capability.MODEL
+    requires: Capability = Capability.MODEL | Capability.JOINT_REFERENCE
 
     def __init__(
         self,
@@ -335,10 +320,7 @@ class AdaptiveController:
         leakage: float = 0.0,
         keep_history: bool = True,
     ) -> None:
-        if not (math.isfinite(control_period) and control_period > 0):
-            raise ValueError(
-                f"control_period must be a positive number of seconds, got {control_period}"
-            )
+        period = positive_period(control_period)
         if not (math.isfinite(leakage) and leakage >= 0):
             raise ValueError(f"leakage σ must be finite and non-negative, got {leakage}")
         n = model.dof
@@ -354,7 +336,7 @@ class AdaptiveController:
             )
         p = self.parameter_map.size
         self.gains = gains.for_robot(n, p)
-        self.control_period = float(control_period)
+        self.control_period = period
         self.leakage = float(leakage)
         self.keep_history = keep_history
 
@@ -430,8 +412,11 @@ class AdaptiveController:
         result: FloatArray = self._offset + self.parameter_map.basis @ self._estimate
         return result
 
-    def logged_series(self) -> dict[str, FloatArray]:
-        """Series for the run log: ``parameter_estimate`` (one row of θ̂ per tick)."""
+    def diagnostics(self) -> dict[str, FloatArray]:
+        """Series for the run log (:class:`~roboctl.controllers.controller.ReportsDiagnostics`):
+        ``parameter_estimate``, one row of θ̂ per :meth:`compute` since the last reset (empty
+        unless ``keep_history``), in the parameters' own units ([kg], [kg·m], [kg·m²] for
+        inertial parameters)."""
         return {"parameter_estimate": self.estimate_history}
 
     @property
@@ -442,6 +427,7 @@ class AdaptiveController:
 
     def sliding_variable(self, state: RobotState, ref: Reference) -> FloatArray:
         """``s = ė + Λ e`` [rad/s], the quantity the law drives to zero."""
+        ref = joint_reference(ref, "AdaptiveController")
         result: FloatArray = (ref.v - state.v) + self._lambda * (ref.q - state.q)
         return result
 
@@ -449,13 +435,14 @@ class AdaptiveController:
 
     def reset(self, state: RobotState) -> None:
         """Check the state fits the model, restore ``θ̂(0)`` and clear the history."""
-        self.model.check_q(state.q)
-        self.model.check_v(state.v)
+        check_state("AdaptiveController", state, self.model.dof)
         self._estimate = self._initial.copy()
         self._history_rows = 0
 
     def compute(self, state: RobotState, ref: Reference) -> TorqueCommand:
-        """Joint torques [N·m] for this tick; then ``θ̂`` advances by one control period."""
+        """Joint torques [N·m] for this tick; then ``θ̂`` advances by one control period.
+        MissingJointReference for anything but a JointReference."""
+        ref = joint_reference(ref, "AdaptiveController")
         q, v = state.q, state.v
         lam = self._lambda
         e = ref.q - q

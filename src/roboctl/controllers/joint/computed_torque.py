@@ -2,72 +2,17 @@
 
 from __future__ import annotations
 
-from dataclasses import dataclass
-from typing import ClassVar
-
-import numpy as np
-
+from roboctl._validation import check_state
 from roboctl.controllers.controller import Capability
-from roboctl.controllers.gains import (
-    _broadcast_fields,
-    _gain_vector,
-    _matching_sizes,
-    _positive_number,
-)
+from roboctl.controllers.gains import PDGains
 from roboctl.controllers.joint.pd_gravity import FrictionVelocity, _checked_friction
+from roboctl.controllers.references import joint_reference
 from roboctl.models.friction import JointFriction
 from roboctl.models.robot_model import RobotModel
-from roboctl.types import FloatArray, Reference, RobotState, TorqueCommand
+from roboctl.types import Reference, RobotState, TorqueCommand
 
-_FIELDS = ("kp", "kd")
-
-
-@dataclass(frozen=True, kw_only=True)
-class ComputedTorqueGains:
-    """Outer-loop gains of computed torque, in acceleration units (the law multiplies them by
-    ``M(q)``, so they need no inertia scaling). A scalar is used for every joint.
-
-    Attributes:
-        kp: ``Kp`` [1/s²], positive.
-        kd: ``Kd`` [1/s], non-negative.
-    """
-
-    kp: FloatArray
-    kd: FloatArray
-
-    def __post_init__(self) -> None:
-        kp = _gain_vector("kp", self.kp, allow_zero=False)
-        kd = _gain_vector("kd", self.kd, allow_zero=True)
-        _matching_sizes({"kp": kp, "kd": kd})
-        object.__setattr__(self, "kp", kp)
-        object.__setattr__(self, "kd", kd)
-
-    def for_dof(self, dof: int) -> ComputedTorqueGains:
-        """The gains broadcast to ``dof`` joints; InvalidGains if they do not fit."""
-        return ComputedTorqueGains(**_broadcast_fields(self, _FIELDS, dof))
-
-    @classmethod
-    def from_natural_frequency(
-        cls, natural_frequency: float, damping_ratio: float = 1.0
-    ) -> ComputedTorqueGains:
-        """``Kp = ω²`` [1/s²], ``Kd = 2ζω`` [1/s]: each joint's error obeys
-        ``ë + 2ζω ė + ω² e = 0`` on an exact model.
-
-        Args:
-            natural_frequency: ``ω`` [rad/s], positive.
-            damping_ratio: ``ζ``, non-negative (1 is critical damping).
-        """
-        omega = _positive_number("natural_frequency", natural_frequency)
-        zeta = _positive_number("damping_ratio", damping_ratio, allow_zero=True)
-        return cls(kp=np.array([omega**2]), kd=np.array([2.0 * zeta * omega]))
-
-    @classmethod
-    def defaults(cls, model: RobotModel) -> ComputedTorqueGains:
-        """Critically damped ``ω = 20`` rad/s on every joint of ``model``: ``ω dt = 0.02``
-        at 1 kHz, so the zero-order hold barely shows. No inertia scaling: the law already
-        multiplies by ``M(q)``."""
-        gains = cls.from_natural_frequency(20.0, 1.0)
-        return gains.for_dof(model.dof)
+#: Default natural frequency [rad/s] of the error dynamics (critically damped).
+_NATURAL_FREQUENCY = 20.0
 
 
 class ComputedTorqueController:
@@ -80,18 +25,20 @@ class ComputedTorqueController:
 
     Args:
         model: The model whose inverse dynamics are used.
-        gains: Outer-loop gains [1/s², 1/s].
+        gains: Outer-loop gains in acceleration units, ``Kp`` [1/s²] and ``Kd`` [1/s] (the law
+            multiplies them by ``M(q)``, so they need no inertia scaling); see
+            :meth:`default_gains` and :meth:`PDGains.from_natural_frequency`.
         friction: Friction law to compensate on top; ``None`` for none.
         friction_velocity: Which velocity the friction law is evaluated at (see
             :class:`~roboctl.controllers.joint.pd_gravity.FrictionVelocity`).
     """
 
-    requires: ClassVar[Capability] = Capability.MODEL
+    requires: Capability = Capability.MODEL | Capability.JOINT_REFERENCE
 
     def __init__(
         self,
         model: RobotModel,
-        gains: ComputedTorqueGains,
+        gains: PDGains,
         *,
         friction: JointFriction | None = None,
         friction_velocity: FrictionVelocity = FrictionVelocity.REFERENCE,
@@ -104,6 +51,13 @@ class ComputedTorqueController:
         self.friction_velocity = friction_velocity
         self._friction_on_reference = friction_velocity is FrictionVelocity.REFERENCE
 
+    @staticmethod
+    def default_gains(model: RobotModel) -> PDGains:
+        """Critically damped ``ω = 20`` [rad/s] on every joint of ``model``: ``Kp = 400``
+        [1/s²], ``Kd = 40`` [1/s]. ``ω dt = 0.02`` at 1 kHz, so the zero-order hold barely
+        shows. No inertia scaling: the law already multiplies by ``M(q)``."""
+        return PDGains.from_natural_frequency(_NATURAL_FREQUENCY, 1.0).for_dof(model.dof)
+
     @property
     def dof(self) -> int:
         """Number of joints."""
@@ -111,11 +65,11 @@ class ComputedTorqueController:
 
     def reset(self, state: RobotState) -> None:
         """Check the state fits the model; the law has no memory to clear."""
-        self.model.check_q(state.q)
-        self.model.check_v(state.v)
+        check_state("ComputedTorqueController", state, self.model.dof)
 
     def compute(self, state: RobotState, ref: Reference) -> TorqueCommand:
-        """Joint torques [N·m]."""
+        """Joint torques [N·m]; MissingJointReference for anything but a JointReference."""
+        ref = joint_reference(ref, "ComputedTorqueController")
         q, v = state.q, state.v
         a = self._kp * (ref.q - q)
         a += self._kd * (ref.v - v)

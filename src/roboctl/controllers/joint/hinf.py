@@ -8,13 +8,16 @@ import math
 import time
 import warnings
 from dataclasses import dataclass
-from typing import Any, ClassVar, NamedTuple
+from typing import Any, NamedTuple
 
 import numpy as np
 import pinocchio as pin
 from numpy.linalg import LinAlgError
 
+from roboctl._validation import check_state
 from roboctl.controllers.controller import Capability
+from roboctl.controllers.gains import _bounded_number, _positive_number
+from roboctl.controllers.references import joint_reference
 from roboctl.errors import InvalidGains, RoboctlError
 from roboctl.models.robot_model import RobotModel
 from roboctl.types import FloatArray, Reference, RobotState, TorqueCommand
@@ -31,17 +34,6 @@ _GAMMA_BACKOFFS = (0.05, 0.1, 0.25, 0.5)
 #: The discrete loop must sample the PD inner loop well: ωb · T ≤ 0.1 keeps the zero-order
 #: hold's phase lag at the inner crossover below ~6°.
 _MAX_BANDWIDTH_PERIOD_PRODUCT = 0.1
-
-
-def _positive(name: str, value: float, *, above: float = 0.0, below: float = math.inf) -> float:
-    try:
-        number = float(value)
-    except (TypeError, ValueError):
-        raise InvalidGains(name, f"must be a number, got {value!r}") from None
-    if not (math.isfinite(number) and above < number < below):
-        bounds = f"> {above:g}" if below == math.inf else f"in ({above:g}, {below:g})"
-        raise InvalidGains(name, f"must be finite and {bounds}, got {value!r}")
-    return number
 
 
 @dataclass(frozen=True, kw_only=True)
@@ -84,18 +76,22 @@ class HInfinityDesign:
 
     def __post_init__(self) -> None:
         checked = {
-            "bandwidth": _positive("bandwidth", self.bandwidth),
-            "sensitivity_peak": _positive("sensitivity_peak", self.sensitivity_peak, above=1.0),
-            "low_frequency_sensitivity": _positive(
-                "low_frequency_sensitivity", self.low_frequency_sensitivity, below=1.0
+            "bandwidth": _positive_number("bandwidth", self.bandwidth),
+            "sensitivity_peak": _bounded_number(
+                "sensitivity_peak", self.sensitivity_peak, above=1.0
             ),
-            "effort_bound": _positive("effort_bound", self.effort_bound),
-            "complementary_peak": _positive(
+            "low_frequency_sensitivity": _bounded_number(
+                "low_frequency_sensitivity", self.low_frequency_sensitivity, above=0.0, below=1.0
+            ),
+            "effort_bound": _positive_number("effort_bound", self.effort_bound),
+            "complementary_peak": _bounded_number(
                 "complementary_peak", self.complementary_peak, above=1.0
             ),
-            "rolloff_floor": _positive("rolloff_floor", self.rolloff_floor, below=1.0),
+            "rolloff_floor": _bounded_number(
+                "rolloff_floor", self.rolloff_floor, above=0.0, below=1.0
+            ),
         }
-        checked["rolloff_frequency"] = _positive(
+        checked["rolloff_frequency"] = _bounded_number(
             "rolloff_frequency", self.rolloff_frequency, above=checked["bandwidth"]
         )
         for name, value in checked.items():
@@ -114,7 +110,7 @@ class HInfinityDesign:
             model: The robot model.
             bandwidth: ``ωb`` [rad/s]; 20 rad/s matches the registry's PD + gravity default.
         """
-        wb = _positive("bandwidth", bandwidth)
+        wb = _positive_number("bandwidth", bandwidth)
         return cls(bandwidth=wb, effort_bound=10.0 * wb**2, rolloff_frequency=5.0 * wb)
 
     def synthesize(self) -> HInfinitySynthesis:
@@ -280,12 +276,12 @@ class HInfinityController:
         RoboctlError: If the synthesis fails.
     """
 
-    requires: ClassVar[Capability] = Capability.MODEL
+    requires: Capability = Capability.MODEL | Capability.JOINT_REFERENCE
 
     def __init__(
         self, model: RobotModel, design: HInfinityDesign, *, control_period: float
     ) -> None:
-        period = _positive("control_period", control_period)
+        period = _positive_number("control_period", control_period)
         if design.bandwidth * period > _MAX_BANDWIDTH_PERIOD_PRODUCT:
             raise InvalidGains(
                 "bandwidth",
@@ -347,12 +343,13 @@ class HInfinityController:
 
     def reset(self, state: RobotState) -> None:
         """Check the state fits the model and clear the H∞ states."""
-        self.model.check_q(state.q)
-        self.model.check_v(state.v)
+        check_state("HInfinityController", state, self.model.dof)
         self._stacked[:] = 0.0
 
     def compute(self, state: RobotState, ref: Reference) -> TorqueCommand:
-        """Joint torques [N·m]; advances the H∞ states by one control period."""
+        """Joint torques [N·m]; advances the H∞ states by one control period.
+        MissingJointReference for anything but a JointReference."""
+        ref = joint_reference(ref, "HInfinityController")
         q, v, dof, n_x = state.q, state.v, self.model.dof, self._n_x
         stacked = self._stacked
         np.subtract(ref.q, q, out=stacked[n_x : n_x + dof])

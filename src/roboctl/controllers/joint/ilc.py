@@ -2,31 +2,12 @@
 
 from __future__ import annotations
 
-from typing import ClassVar, overload
-
 import numpy as np
 
 from roboctl._validation import ArrayLike
 from roboctl.controllers.controller import Capability, Controller
 from roboctl.errors import DimensionMismatch, NonFiniteValue
 from roboctl.types import FloatArray, Reference, RobotState, TorqueCommand
-
-
-class _FeedbackRequirements:
-    # On the class: what the wrapper needs by itself (nothing). On an instance: whatever its
-    # feedback law needs, so the loop checks the real requirements before the first step.
-    @overload
-    def __get__(self, wrapper: None, owner: type | None = None) -> Capability: ...
-    @overload
-    def __get__(
-        self, wrapper: LearnedFeedforwardController, owner: type | None = None
-    ) -> Capability: ...
-    def __get__(
-        self, wrapper: LearnedFeedforwardController | None, owner: type | None = None
-    ) -> Capability:
-        if wrapper is None:
-            return Capability.NONE
-        return wrapper.feedback.requires
 
 
 class LearnedFeedforwardController:
@@ -54,14 +35,25 @@ class LearnedFeedforwardController:
             not a positive number of seconds.
     """
 
-    requires: ClassVar[Capability] = _FeedbackRequirements()  # type: ignore[assignment]
-
     def __init__(self, feedback: Controller, feedforward: ArrayLike, control_period: float) -> None:
         if not (np.isfinite(control_period) and control_period > 0):
             raise ValueError(
                 f"control_period must be a positive number of seconds, got {control_period}"
             )
-        dof = feedback.dof
+        self.feedback = feedback
+        self.control_period = float(control_period)
+        self._rate = 1.0 / self.control_period
+        self.set_feedforward(feedforward)
+
+    def set_feedforward(self, feedforward: ArrayLike) -> None:
+        """Replace the torque table (between trials: what the learning update produced).
+
+        Raises:
+            DimensionMismatch: If the table's rows do not have one entry per joint.
+            NonFiniteValue: If the table has NaN or infinite entries.
+            ValueError: If the table is not 2-D with at least one row.
+        """
+        dof = self.feedback.dof
         table = np.array(feedforward, dtype=float)
         if table.ndim != 2 or table.shape[0] < 1:
             raise ValueError(
@@ -74,11 +66,13 @@ class LearnedFeedforwardController:
             row = int(np.flatnonzero(~np.isfinite(table).all(axis=1))[0])
             raise NonFiniteValue(f"feedforward row {row}", table[row])
         table.flags.writeable = False
-        self.feedback = feedback
-        self.control_period = float(control_period)
         self._table = table
-        self._rate = 1.0 / self.control_period
         self._last = table.shape[0] - 1
+
+    @property
+    def requires(self) -> Capability:
+        """What the feedback law requires (the table itself needs nothing)."""
+        return self.feedback.requires
 
     @property
     def dof(self) -> int:

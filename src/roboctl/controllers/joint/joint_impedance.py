@@ -4,9 +4,8 @@ from __future__ import annotations
 
 import enum
 from dataclasses import dataclass
-from typing import ClassVar
 
-from roboctl._validation import ArrayLike
+from roboctl._validation import ArrayLike, check_state
 from roboctl.controllers.controller import Capability
 from roboctl.controllers.gains import (
     _broadcast_fields,
@@ -15,6 +14,7 @@ from roboctl.controllers.gains import (
     _matching_sizes,
     _positive_number,
 )
+from roboctl.controllers.references import joint_reference
 from roboctl.models.robot_model import RobotModel
 from roboctl.types import FloatArray, Reference, RobotState, TorqueCommand
 
@@ -101,7 +101,7 @@ class JointImpedanceController:
         feedforward: PD+ (default) or gravity only.
     """
 
-    requires: ClassVar[Capability] = Capability.MODEL
+    requires: Capability = Capability.MODEL | Capability.JOINT_REFERENCE
 
     def __init__(
         self,
@@ -129,11 +129,11 @@ class JointImpedanceController:
 
     def reset(self, state: RobotState) -> None:
         """Check the state fits the model; the law has no memory to clear."""
-        self.model.check_q(state.q)
-        self.model.check_v(state.v)
+        check_state("JointImpedanceController", state, self.model.dof)
 
     def compute(self, state: RobotState, ref: Reference) -> TorqueCommand:
-        """Joint torques [N·m]."""
+        """Joint torques [N·m]; MissingJointReference for anything but a JointReference."""
+        ref = joint_reference(ref, "JointImpedanceController")
         q, v = state.q, state.v
         tau = self._K * (ref.q - q)
         tau += self._D * (ref.v - v)
@@ -148,6 +148,7 @@ class JointImpedanceController:
 
     def lyapunov(self, state: RobotState, ref: Reference) -> float:
         """``V = ½ ėᵀ M(q) ė + ½ eᵀ K e`` [J] with ``e = q − q_d``, ``ė = q̇ − q̇_d``."""
+        ref = joint_reference(ref, "JointImpedanceController")
         e = state.q - ref.q
         e_dot = state.v - ref.v
         M = self.model.mass_matrix(state.q)

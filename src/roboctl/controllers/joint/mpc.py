@@ -35,15 +35,18 @@ from __future__ import annotations
 
 import math
 from dataclasses import dataclass
-from typing import ClassVar, Protocol
+from typing import Protocol
 
 import numpy as np
 import pinocchio as pin
 
+from roboctl._validation import check_state, positive_period
 from roboctl.controllers.controller import Capability
+from roboctl.controllers.gains import _positive_number
+from roboctl.controllers.references import joint_reference
 from roboctl.errors import InvalidGains
 from roboctl.models.robot_model import RobotModel
-from roboctl.types import FloatArray, Reference, RobotState, TorqueCommand
+from roboctl.types import FloatArray, JointReference, Reference, RobotState, TorqueCommand
 
 #: Step sizes of the line search, largest first.
 _LINE_SEARCH = (1.0, 0.5, 0.25, 0.125, 0.0625)
@@ -88,10 +91,7 @@ class MPCSettings:
 
     def __post_init__(self) -> None:
         for name in ("natural_frequency", "knot_period"):
-            value = getattr(self, name)
-            if not (isinstance(value, int | float) and math.isfinite(value) and value > 0):
-                raise InvalidGains(name, f"must be a positive number, got {value!r}")
-            object.__setattr__(self, name, float(value))
+            object.__setattr__(self, name, _positive_number(name, getattr(self, name)))
         zeta = self.damping_ratio
         if not (isinstance(zeta, int | float) and math.isfinite(zeta) and zeta >= 2**-0.5):
             raise InvalidGains("damping_ratio", f"must be at least 1/√2 ≈ 0.7071, got {zeta!r}")
@@ -128,7 +128,7 @@ class MPCController:
             horizon between re-solves (``replan_every · control_period > H Δt``).
     """
 
-    requires: ClassVar[Capability] = Capability.MODEL
+    requires: Capability = Capability.MODEL | Capability.JOINT_REFERENCE
 
     def __init__(
         self,
@@ -138,8 +138,7 @@ class MPCController:
         control_period: float,
         residual: ResidualTorque | None = None,
     ) -> None:
-        if not (math.isfinite(control_period) and control_period > 0):
-            raise ValueError(f"control_period must be positive [s], got {control_period}")
+        control_period = positive_period(control_period)
         horizon_time = settings.horizon * settings.knot_period
         if settings.replan_every * control_period > horizon_time * (1 + 1e-9):
             raise ValueError(
@@ -181,13 +180,13 @@ class MPCController:
 
     def reset(self, state: RobotState) -> None:
         """Check the state fits the model and forget the previous solution."""
-        self.model.check_q(state.q)
-        self.model.check_v(state.v)
+        check_state("MPCController", state, self.model.dof)
         self._clear()
 
     def compute(self, state: RobotState, ref: Reference) -> TorqueCommand:
         """Joint torques [N·m]: a re-solve every ``replan_every`` ticks, the solver's affine
-        policy in between."""
+        policy in between. MissingJointReference for anything but a JointReference."""
+        ref = joint_reference(ref, "MPCController")
         x = np.concatenate([state.q, state.v])
         ticks = self._ticks_since_solve
         if ticks < 0 or ticks + 1 >= self.settings.replan_every:
@@ -211,7 +210,7 @@ class MPCController:
         gain: FloatArray = self._K[0].copy()
         return gain
 
-    def _solve(self, x0: FloatArray, ref: Reference, elapsed_ticks: int) -> None:
+    def _solve(self, x0: FloatArray, ref: JointReference, elapsed_ticks: int) -> None:
         x_ref, u_ref = self._horizon_reference(ref)
         n = self._n
         if self._solved_once:
@@ -248,7 +247,7 @@ class MPCController:
         self.last_cost = cost
         self.last_iterations = done
 
-    def _horizon_reference(self, ref: Reference) -> tuple[FloatArray, FloatArray]:
+    def _horizon_reference(self, ref: JointReference) -> tuple[FloatArray, FloatArray]:
         """``x_ref`` (H + 1, 2n) and ``u_ref`` (H + 1, n): the reference extrapolated at
         constant acceleration and the torques that would hold it."""
         times = self._dt * np.arange(self._H + 1)[:, None]

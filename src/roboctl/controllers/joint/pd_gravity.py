@@ -3,12 +3,13 @@
 from __future__ import annotations
 
 import enum
-from typing import ClassVar
 
 import numpy as np
 
+from roboctl._validation import check_state
 from roboctl.controllers.controller import Capability
 from roboctl.controllers.gains import PDGains
+from roboctl.controllers.references import joint_reference
 from roboctl.errors import DimensionMismatch
 from roboctl.models.friction import JointFriction
 from roboctl.models.robot_model import RobotModel
@@ -41,14 +42,15 @@ class PDGravityController:
 
     Args:
         model: The model whose gravity is compensated.
-        gains: Joint stiffness and damping.
+        gains: Joint stiffness [N·m/rad] and damping [N·m·s/rad] (torque units, e.g.
+            :meth:`PDGains.critically_damped`).
         friction: Friction law to compensate (e.g. ``robot_description("panda").friction``,
             Gaz et al.'s sigmoid); ``None`` for no friction compensation.
         friction_velocity: Which velocity the friction law is evaluated at (default: the
             reference's, see :class:`FrictionVelocity`).
     """
 
-    requires: ClassVar[Capability] = Capability.MODEL
+    requires: Capability = Capability.MODEL | Capability.JOINT_REFERENCE
 
     def __init__(
         self,
@@ -73,11 +75,11 @@ class PDGravityController:
 
     def reset(self, state: RobotState) -> None:
         """Check the state fits the model; the law has no memory to clear."""
-        self.model.check_q(state.q)
-        self.model.check_v(state.v)
+        check_state("PDGravityController", state, self.model.dof)
 
     def compute(self, state: RobotState, ref: Reference) -> TorqueCommand:
-        """Joint torques [N·m]."""
+        """Joint torques [N·m]; MissingJointReference for anything but a JointReference."""
+        ref = joint_reference(ref, "PDGravityController")
         q = state.q
         tau = self._kp * (ref.q - q)
         tau += self._kd * (ref.v - state.v)

@@ -5,10 +5,10 @@ from __future__ import annotations
 import enum
 import math
 from dataclasses import dataclass
-from typing import ClassVar
 
 import numpy as np
 
+from roboctl._validation import check_state, positive_period
 from roboctl.controllers.controller import Capability
 from roboctl.controllers.gains import (
     _broadcast_fields,
@@ -17,6 +17,7 @@ from roboctl.controllers.gains import (
     _matching_sizes,
     _positive_number,
 )
+from roboctl.controllers.references import joint_reference
 from roboctl.errors import InvalidGains
 from roboctl.models.robot_model import RobotModel
 from roboctl.types import FloatArray, Reference, RobotState, TorqueCommand
@@ -108,8 +109,9 @@ class PIDController:
       after the output, by forward Euler: ``I ← I + dt (Ki e + Kt (τ − u))`` for
       back-calculation, with ``u`` the unsaturated and ``τ`` the saturated output.
 
-    No dynamics model is used (``requires`` is NONE): the integral removes constant loads such
-    as gravity at a setpoint. The model only gives the joint count and torque limits.
+    No dynamics model is used (``requires`` is only JOINT_REFERENCE, not MODEL): the integral
+    removes constant loads such as gravity at a setpoint. The model only gives the joint count
+    and torque limits.
 
     Args:
         model: The robot (joint count and torque limits).
@@ -123,7 +125,7 @@ class PIDController:
         ValueError: For a control period that is not a positive number of seconds.
     """
 
-    requires: ClassVar[Capability] = Capability.NONE
+    requires: Capability = Capability.JOINT_REFERENCE
 
     def __init__(
         self,
@@ -133,7 +135,7 @@ class PIDController:
         control_period: float,
         anti_windup: AntiWindup = AntiWindup.BACK_CALCULATION,
     ) -> None:
-        period = _positive_period(control_period)
+        period = positive_period(control_period)
         if not isinstance(anti_windup, AntiWindup):
             raise TypeError(
                 f"anti_windup must be an AntiWindup member, got {anti_windup!r}; "
@@ -184,13 +186,14 @@ class PIDController:
 
     def reset(self, state: RobotState) -> None:
         """Zero the integral and start the velocity filter at ``state.v`` (no transient)."""
-        self.model.check_q(state.q)
-        v = self.model.check_v(state.v)
+        check_state("PIDController", state, self.model.dof)
         self._integral = np.zeros(self.model.dof)
-        self._v_filtered = np.array(v, dtype=float)
+        self._v_filtered = np.array(state.v, dtype=float)
 
     def compute(self, state: RobotState, ref: Reference) -> TorqueCommand:
-        """Joint torques [N·m], saturated at the torque limits."""
+        """Joint torques [N·m], saturated at the torque limits; MissingJointReference for
+        anything but a JointReference."""
+        ref = joint_reference(ref, "PIDController")
         e = ref.q - state.q
         v_f = self._v_filtered
         v_f += self._alpha * (state.v - v_f)
@@ -216,16 +219,3 @@ class PIDController:
         increment = self._ki_dt * e
         increment += self._kt_dt * (tau - u)
         self._integral += increment
-
-
-def _positive_period(control_period: float) -> float:
-    try:
-        period = float(control_period)
-    except (TypeError, ValueError):
-        period = math.nan
-    if not (math.isfinite(period) and period > 0):
-        raise ValueError(
-            f"control_period must be a positive number of seconds, got {control_period!r}; "
-            "pass the period the controller is run at, e.g. 1e-3 for 1 kHz"
-        )
-    return period

@@ -3,30 +3,46 @@
 from __future__ import annotations
 
 import enum
+import logging
 from dataclasses import dataclass
-from typing import ClassVar
 
 import numpy as np
 
+from roboctl._validation import ArrayLike, check_state
 from roboctl.controllers.controller import Capability
 from roboctl.controllers.gains import (
+    _bounded_number,
+    _broadcast,
     _broadcast_fields,
     _gain_vector,
     _inertia_diagonal,
     _matching_sizes,
+    _positive_number,
 )
+from roboctl.controllers.joint.model_error_bound import model_error_bound
+from roboctl.controllers.references import joint_reference
+from roboctl.errors import InvalidGains
 from roboctl.models.robot_model import RobotModel
 from roboctl.types import FloatArray, Reference, RobotState, TorqueCommand
 
+logger = logging.getLogger(__name__)
+
 _FIELDS = ("bandwidth", "switching_gain", "boundary_layer")
 
-#: Defaults: relative model error covered by the switching gain, and the acceleration [rad/s²]
-#: whose inertial torque it covers on top of gravity at home.
-_UNCERTAINTY = 0.3
-_ACCELERATION = 30.0
 #: Defaults: bandwidth [rad/s] of the surface dynamics inside the boundary layer, as a
 #: multiple of the surface's own bandwidth λ.
 _LAYER_TO_SURFACE_BANDWIDTH = 5.0
+#: Defaults: the reference envelope is this fraction of the robot's velocity and acceleration
+#: limits, each capped first at the caps below [rad/s, rad/s²]: the envelope of the
+#: registry's default joint references (its Fourier excitation is drawn within exactly this
+#: envelope; its ±0.25 rad quintics stay far inside).
+_ENVELOPE_FRACTION = 0.5
+_SPEED_CAP = 2.0
+_ACCELERATION_CAP = 4.0
+#: Defaults: the fixed-point iteration for K stops at this relative change...
+_CONVERGED = 1e-9
+#: ... or gives up after this many rounds (the built-in arms need 10–40).
+_MAX_ROUNDS = 500
 
 
 class SwitchingFunction(enum.Enum):
@@ -68,24 +84,134 @@ class SlidingModeGains:
         return SlidingModeGains(**_broadcast_fields(self, _FIELDS, dof))
 
     @classmethod
-    def defaults(cls, model: RobotModel) -> SlidingModeGains:
-        """Gains for a model believed to within 30 %: ``λ = 20`` rad/s;
-        ``K = 0.3 (|g(home)| + 30 rad/s² · Mii)`` [N·m], i.e. 30 % of gravity at home plus of
-        the inertial torque of a 30 rad/s² motion, ``Mii`` the mass-matrix diagonal at home;
-        and ``φ = K / (Mii · 5λ)`` [rad/s], so that inside the layer the law is a PD of
-        ``K/φ = 100 Mii`` on ``s`` (``Kd dt / Mii = 0.1`` at 1 kHz: far from the sampling
-        limit). Raise ``K`` for larger model errors (a payload, a heavier arm).
+    def defaults(
+        cls,
+        model: RobotModel,
+        *,
+        mass_uncertainty: float = 0.2,
+        reference_speed: ArrayLike | None = None,
+        reference_acceleration: ArrayLike | None = None,
+        unmodelled_torque: ArrayLike = 0.0,
+        bandwidth: float = 20.0,
+        margin: float = 0.1,
+    ) -> SlidingModeGains:
+        """Gains whose switching term covers a declared model error, so that the law's claim
+        ``|e_i| ≤ φ_i / λ_i`` (after reaching) holds for every robot within it.
+
+        The model error covered: every link's mass and rotational inertia (about its centre
+        of mass) within ``±mass_uncertainty`` of the model's, along any reference with
+        ``|q̇_ref,i| ≤ reference_speed_i`` and ``|q̈_ref,i| ≤ reference_acceleration_i``.
+
+        What is bounded, and how: ``K_i = (1 + margin) · F_i`` with ``F_i`` a bound on
+        ``|Δ_i|``, ``Δ = (M − M̂) q̈_r + (C − Ĉ) q̇ + (g − ĝ)`` the error the surface
+        dynamics ``M ṡ = Δ − K switch(s)`` see, plus ``unmodelled_torque_i``. The bound
+        (:func:`~roboctl.controllers.joint.model_error_bound.model_error_bound`) uses the
+        full inertia matrix: row-wise absolute sums of every link's share of ``M``, ``C``
+        and ``g``, maximised over configurations sampled within the position limits. ``Δ``
+        is taken at the law's own ``q̈_r = q̈_ref + λ ė`` and the actual ``q̇ = q̇_ref − ė``,
+        not at the reference: after reaching, ``|s| ≤ φ`` and ``|e| ≤ φ/λ``, so
+        ``|ė| = |s − λ e| ≤ 2φ``, and ``F`` covers ``|q̇_i| ≤ reference_speed_i + 2φ_i``
+        and ``|q̈_r,i| ≤ reference_acceleration_i + 2λφ_i``. Since ``φ`` grows with ``K``
+        (below), ``K`` is the least fixed point of that map, found by iterating from the
+        reference envelope alone (the iterates increase monotonically). The argument is
+        self-consistent: if every ``|s_i| ≤ φ_i``, then every ``|Δ_i| < K_i``, which keeps
+        ``|s_i| ≤ φ_i |Δ_i| / K_i < φ_i``.
+
+        ``λ = bandwidth`` on every joint, and ``φ_i = K_i / (5λ Mii)`` [rad/s] with ``Mii``
+        the mass-matrix diagonal at home, so that inside the layer the law is a PD on ``s``
+        of ``K/φ = 5λ Mii = 100 Mii`` at the default λ (``(K/φ) dt / Mii = 0.1`` at 1 kHz:
+        far from the sampling limit).
+
+        The default envelope is the registry's default joint references': half the robot's
+        velocity and acceleration limits, capped first at 2 rad/s and 4 rad/s² (so at most
+        1 rad/s and 2 rad/s²). On the Panda that gives ``K`` ≈ 9–20 N·m on joints 1–4 and
+        0.1–1.3 N·m on the wrist, well within its torque limits (87 and 12 N·m), and
+        ``φ/λ`` ≤ 0.012 rad. Over its full velocity and acceleration limits the sound ``K``
+        is about 4–6× larger (85 N·m on joint 1, at its 87 N·m limit) and the tracking bound
+        as much wider: pass a wider envelope only for motions that need it. At the default
+        envelope a finite ``K`` exists on the Panda up to ``mass_uncertainty`` ≈ 0.28 (on
+        the UR5 and iiwa up to ≈ 0.43). A warning is logged when ``K`` exceeds a torque
+        limit (the claim cannot hold once torques saturate).
+
+        Args:
+            model: The nominal model the law uses.
+            mass_uncertainty: ``δ`` in (0, 1): the relative bound on every link's mass and
+                rotational inertia that the switching term must cover.
+            reference_speed: Bound on ``|q̇_ref|`` [rad/s], scalar or per joint; default as
+                above.
+            reference_acceleration: Bound on ``|q̈_ref|`` [rad/s²], scalar or per joint;
+                default as above.
+            unmodelled_torque: Bound [N·m] on any other torque the model misses (joint
+                friction, a cable), scalar or per joint, non-negative; added to ``F``.
+            bandwidth: ``λ`` [1/s] of the surface, positive.
+            margin: ``η / F`` > 0: how far ``K`` exceeds the bound (it also covers the
+                configurations between the samples).
+
+        Raises:
+            InvalidGains: For an argument out of range, or when no finite ``K`` covers the
+                error its own boundary layer lets in (lower the uncertainty or the envelope).
         """
-        bandwidth = 20.0
-        inertia = _inertia_diagonal(model)
-        gravity = np.abs(model.gravity(model.home))
-        switching_gain = _UNCERTAINTY * (gravity + _ACCELERATION * inertia)
-        layer = switching_gain / (inertia * _LAYER_TO_SURFACE_BANDWIDTH * bandwidth)
-        return cls(
-            bandwidth=np.full(model.dof, bandwidth),
-            switching_gain=switching_gain,
-            boundary_layer=layer,
+        delta = _bounded_number("mass_uncertainty", mass_uncertainty, above=0.0, below=1.0)
+        lam = _positive_number("bandwidth", bandwidth)
+        gain_over_bound = 1.0 + _positive_number("margin", margin)
+        limits, dof = model.limits, model.dof
+        speed = _envelope("reference_speed", reference_speed, limits.velocity_max, _SPEED_CAP, dof)
+        acceleration = _envelope(
+            "reference_acceleration",
+            reference_acceleration,
+            limits.acceleration_max,
+            _ACCELERATION_CAP,
+            dof,
         )
+        disturbance = _broadcast(
+            "unmodelled_torque",
+            _gain_vector("unmodelled_torque", unmodelled_torque, allow_zero=True),
+            dof,
+        )
+        inertia = _inertia_diagonal(model)
+        layer_per_gain = 1.0 / (_LAYER_TO_SURFACE_BANDWIDTH * lam * inertia)  # φ / K
+        switching_gain, converged = np.zeros(dof), False
+        for _ in range(_MAX_ROUNDS):
+            layer = switching_gain * layer_per_gain
+            bound = model_error_bound(
+                model,
+                mass_uncertainty=delta,
+                speed=speed + 2.0 * layer,
+                acceleration=acceleration + 2.0 * lam * layer,
+            )
+            previous, switching_gain = switching_gain, gain_over_bound * (bound + disturbance)
+            converged = bool((switching_gain - previous <= _CONVERGED * switching_gain).all())
+            if converged or not np.isfinite(switching_gain).all():
+                break
+        if not (converged and np.isfinite(switching_gain).all()):
+            raise InvalidGains(
+                "mass_uncertainty",
+                f"no finite switching gain covers {delta:g} over this reference envelope: "
+                "the boundary layer widens with K and lets in more error than K covers; "
+                "lower mass_uncertainty, reference_speed or reference_acceleration",
+            )
+        over = switching_gain > limits.torque_max
+        if over.any():
+            logger.warning(
+                "sliding-mode switching gain %s N·m exceeds the torque limits %s N·m on joints "
+                "%s: the claim |e| ≤ φ/λ cannot hold there once torques saturate",
+                np.round(switching_gain, 3).tolist(), limits.torque_max.tolist(),
+                np.flatnonzero(over).tolist(),
+            )  # fmt: skip
+        return cls(
+            bandwidth=np.full(dof, lam),
+            switching_gain=switching_gain,
+            boundary_layer=switching_gain * layer_per_gain,
+        )
+
+
+def _envelope(
+    field: str, value: ArrayLike | None, limit: FloatArray, cap: float, dof: int
+) -> FloatArray:
+    """``value`` per joint, or by default ``_ENVELOPE_FRACTION · min(limit, cap)``."""
+    if value is None:
+        return _ENVELOPE_FRACTION * np.minimum(limit, cap)
+    return _broadcast(field, _gain_vector(field, value, allow_zero=True), dof)
 
 
 class SlidingModeController:
@@ -105,7 +231,7 @@ class SlidingModeController:
         switching: ``sign`` or the boundary-layer saturation (default).
     """
 
-    requires: ClassVar[Capability] = Capability.MODEL
+    requires: Capability = Capability.MODEL | Capability.JOINT_REFERENCE
 
     def __init__(
         self,
@@ -134,16 +260,17 @@ class SlidingModeController:
 
     def reset(self, state: RobotState) -> None:
         """Check the state fits the model; the law has no memory to clear."""
-        self.model.check_q(state.q)
-        self.model.check_v(state.v)
+        check_state("SlidingModeController", state, self.model.dof)
 
     def sliding_variable(self, state: RobotState, ref: Reference) -> FloatArray:
         """``s = ė + λ e`` [rad/s] at this state and reference."""
+        ref = joint_reference(ref, "SlidingModeController")
         result: FloatArray = (ref.v - state.v) + self._lambda * (ref.q - state.q)
         return result
 
     def compute(self, state: RobotState, ref: Reference) -> TorqueCommand:
-        """Joint torques [N·m]."""
+        """Joint torques [N·m]; MissingJointReference for anything but a JointReference."""
+        ref = joint_reference(ref, "SlidingModeController")
         q, v = state.q, state.v
         de = ref.v - v
         lambda_de = self._lambda * de

@@ -1,6 +1,7 @@
 """Task-space control laws: impedance (with and without force sensing), admittance, hybrid
 force/position and operational space control with null-space tasks."""
 
+from roboctl.controllers.references import MissingTaskReference
 from roboctl.controllers.task_space.admittance import AdmittanceController
 from roboctl.controllers.task_space.admittance_shaper import AdmittanceGains, AdmittanceShaper
 from roboctl.controllers.task_space.cartesian_impedance import (
@@ -13,7 +14,7 @@ from roboctl.controllers.task_space.hybrid_force_position import (
     HybridGains,
 )
 from roboctl.controllers.task_space.impedance import ImpedanceController, ImpedanceGains
-from roboctl.controllers.task_space.missing_task_reference import MissingTaskReference
+from roboctl.controllers.task_space.missing_contact_target import MissingContactTarget
 from roboctl.controllers.task_space.operational_space import (
     OperationalSpaceController,
     OperationalSpaceGains,
@@ -31,6 +32,7 @@ __all__ = [
     "HybridGains",
     "ImpedanceController",
     "ImpedanceGains",
+    "MissingContactTarget",
     "MissingTaskReference",
     "OperationalSpaceController",
     "OperationalSpaceGains",

@@ -2,13 +2,11 @@
 
 from __future__ import annotations
 
-from typing import ClassVar
-
 from roboctl.controllers.controller import Capability, Controller
+from roboctl.controllers.references import task_reference
 from roboctl.controllers.task_space.admittance_shaper import AdmittanceGains, AdmittanceShaper
-from roboctl.controllers.task_space.missing_task_reference import task_of
 from roboctl.errors import RoboctlError
-from roboctl.types import CartesianReference, Reference, RobotState, TorqueCommand
+from roboctl.types import Reference, RobotState, TaskReference, TorqueCommand
 
 _LAW = "AdmittanceController"
 
@@ -16,35 +14,43 @@ _LAW = "AdmittanceController"
 class AdmittanceController:
     """Rewrites the tool reference by an admittance, then lets ``inner`` track it.
 
-    Each tick, :class:`AdmittanceShaper` turns the desired tool reference ``x_d`` and the
-    measured wrench ``F_ext`` (``state.wrench``) into the compliant reference ``x_c`` with
+    Each tick, :class:`AdmittanceShaper` turns the desired tool reference ``x_d`` (the
+    :class:`~roboctl.types.TaskReference`'s pose, twist and acceleration) and the measured
+    wrench ``F_ext`` (``state.wrench``) into the compliant reference ``x_c`` with
     ``M_d ë + D_d ė + K_d e = F_ext``, ``e = x_c − x_d``; ``inner`` — any task-space position
-    controller: a stiff :class:`CartesianImpedanceController`, an operational-space or
-    computed-torque loop — receives the same state and the reference with ``task = x_c``. The
-    robot is as compliant as the admittance where the inner loop tracks ``x_c`` well, so the
-    inner loop should be an order of magnitude stiffer (faster) than ``K_d / M_d``.
+    controller, e.g. a stiff :class:`CartesianImpedanceController` or an operational-space
+    loop — receives the same state and the TaskReference with ``x_c`` in place of ``x_d``
+    (posture, wrench and normal unchanged). The robot is as compliant as the admittance where
+    the inner loop tracks ``x_c`` well, so the inner loop should be an order of magnitude
+    stiffer (faster) than ``K_d / M_d``.
 
-    ``requires`` is ``inner.requires | FT_SENSOR`` on each instance (the class attribute is
-    what the shaper alone needs: the wrench).
+    The admittance regulates the pose: the *measured* wrench drives ``x_c``, a desired
+    ``ref.wrench`` is not used.
 
     Args:
-        inner: The tool-tracking controller.
+        inner: The tool-tracking controller; it must require a task reference.
         gains: The admittance of the compliant reference.
         control_period: Controller period [s] (the shaper integrates over it).
     """
 
-    requires: ClassVar[Capability] = Capability.FT_SENSOR
-
     def __init__(self, inner: Controller, gains: AdmittanceGains, control_period: float) -> None:
         if not isinstance(inner, Controller):
             raise TypeError(f"inner must be a Controller, got {type(inner).__name__}")
+        if Capability.TASK_REFERENCE not in inner.requires:
+            raise TypeError(
+                f"inner must be a task-space controller (requires TASK_REFERENCE), got "
+                f"{type(inner).__name__}, which requires {inner.requires}; wrap e.g. a "
+                "CartesianImpedanceController or an OperationalSpaceController"
+            )
         self.inner = inner
         self.shaper = AdmittanceShaper(gains, control_period)
         self.gains = gains
-        # The protocol declares `requires` per class; a composition needs what its part needs,
-        # so the instance shadows the class value (the runtime reads `controller.requires`).
-        object.__setattr__(self, "requires", Capability.FT_SENSOR | inner.requires)
-        self._compliant: CartesianReference | None = None
+        self._compliant: TaskReference | None = None
+
+    @property
+    def requires(self) -> Capability:
+        """What the inner loop needs, plus the measured wrench and a task reference."""
+        return self.inner.requires | Capability.FT_SENSOR | Capability.TASK_REFERENCE
 
     @property
     def dof(self) -> int:
@@ -52,7 +58,7 @@ class AdmittanceController:
         return self.inner.dof
 
     @property
-    def compliant_reference(self) -> CartesianReference | None:
+    def compliant_reference(self) -> TaskReference | None:
         """The tool reference ``x_c`` handed to the inner loop at the last tick."""
         return self._compliant
 
@@ -63,8 +69,9 @@ class AdmittanceController:
         self._compliant = None
 
     def compute(self, state: RobotState, ref: Reference) -> TorqueCommand:
-        """The inner controller's torques [N·m] for the compliant tool reference."""
-        task = task_of(ref, _LAW)
+        """The inner controller's torques [N·m] for the compliant tool reference;
+        MissingTaskReference for anything but a TaskReference."""
+        task = task_reference(ref, _LAW)
         wrench = state.wrench
         if wrench is None:
             raise RoboctlError(
@@ -73,4 +80,4 @@ class AdmittanceController:
             )
         compliant = self.shaper.update(task, wrench)
         self._compliant = compliant
-        return self.inner.compute(state, Reference(ref.t, ref.q, ref.v, ref.a, compliant))
+        return self.inner.compute(state, compliant)

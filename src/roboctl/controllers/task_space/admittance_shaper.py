@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 from dataclasses import dataclass
+from typing import TypeVar
 
 import numpy as np
 import pinocchio as pin
@@ -11,7 +12,10 @@ import scipy.linalg
 from roboctl.controllers.gains import _positive_number
 from roboctl.controllers.task_space.target_impedance import TargetImpedance, _validate_target
 from roboctl.models.robot_model import RobotModel
-from roboctl.types import CartesianReference, FloatArray
+from roboctl.types import CartesianReference, FloatArray, TaskReference
+
+#: A tool reference the shaper rewrites: it returns the same kind, with the compliant motion.
+ToolReference = TypeVar("ToolReference", CartesianReference, TaskReference)
 
 
 @dataclass(frozen=True, kw_only=True)
@@ -106,9 +110,11 @@ class AdmittanceShaper:
         """``ė`` (6,) [m/s, rad/s] at the last update."""
         return self._z[6:].copy()
 
-    def update(self, reference: CartesianReference, wrench: FloatArray) -> CartesianReference:
+    def update(self, reference: ToolReference, wrench: FloatArray) -> ToolReference:
         """Advance one control period under ``wrench`` [N, N·m] (world axes at the tool, on the
-        robot) and return the compliant reference at ``reference.t``.
+        robot) and return the compliant reference at ``reference.t``: ``reference`` with its
+        pose, twist and acceleration replaced (a TaskReference keeps its posture, wrench and
+        normal).
 
         The first call after :meth:`reset` only starts the clock: it returns ``reference``
         itself (no time has passed).
@@ -135,4 +141,4 @@ class AdmittanceShaper:
         acceleration[3:] = (
             E @ reference.acceleration[3:] + J_left @ e_ddot[3:] + np.cross(spin, omega_d)
         )
-        return CartesianReference(t=reference.t, pose=pose, twist=twist, acceleration=acceleration)
+        return reference._replace(pose=pose, twist=twist, acceleration=acceleration)

@@ -4,7 +4,6 @@ from __future__ import annotations
 
 import enum
 from dataclasses import dataclass
-from typing import ClassVar
 
 import numpy as np
 import pinocchio as pin
@@ -18,9 +17,9 @@ from roboctl.controllers.gains import (
     _matching_sizes,
     _positive_number,
 )
+from roboctl.controllers.references import task_reference
 from roboctl.controllers.task_space._gains import critical_damping, task_matrix
-from roboctl.controllers.task_space.missing_task_reference import task_of
-from roboctl.models.robot_model import RobotModel
+from roboctl.models.robot_model import RobotModel, damped_inverse
 from roboctl.types import FloatArray, Reference, RobotState, TorqueCommand
 
 _WORLD_ALIGNED = pin.ReferenceFrame.LOCAL_WORLD_ALIGNED
@@ -132,8 +131,9 @@ class CartesianImpedanceGains:
 class CartesianImpedanceController:
     """``τ = Jᵀ [K (x_d − x) + D (ẋ_d − ẋ)] + g(q) [+ C q̇] + N [Kn (q_p − q) − Dn q̇]``.
 
-    ``x_d − x`` is ``[p_d − p; log₃(R_d Rᵀ)]`` in world axes at the tool origin, ``ẋ = J q̇``
-    the tool twist (world-aligned Jacobian, linear first), ``q_p`` the posture ``ref.q``, and
+    ``x_d − x`` is ``[p_d − p; log₃(R_d Rᵀ)]`` in world axes at the tool origin (``x_d`` and
+    ``ẋ_d`` the :class:`~roboctl.types.TaskReference`'s ``pose`` and ``twist``), ``ẋ = J q̇``
+    the tool twist (world-aligned Jacobian, linear first), ``q_p`` the posture ``ref.posture``, and
     ``N = I − Jᵀ J̄ᵀ`` with ``J̄ = M⁻¹ Jᵀ Λ`` the dynamically consistent null-space projector
     (Khatib): posture torques produce no tool acceleration. No force sensor is needed.
 
@@ -143,8 +143,11 @@ class CartesianImpedanceController:
     tool shows the commanded stiffness whatever the posture term does. With ``K, D`` positive
     definite the closed loop is passive (Ott, *Cartesian Impedance Control of Redundant and
     Flexible-Joint Robots*, 2008). ``Λ`` is damped near singularities (Chiaverini's variable
-    damping, as in :meth:`~roboctl.models.robot_model.DynamicsTerms.operational_space`), so
-    ``N`` stays bounded there; the spring–damper term needs no inverse at all.
+    damping, :func:`~roboctl.models.robot_model.damped_inverse`), so ``N`` stays bounded
+    there; the spring–damper term needs no inverse at all.
+
+    The law regulates the pose only: a desired ``ref.wrench`` is not used (the contact force
+    follows from the stiffness and how far below a surface the pose reference lies).
 
     One kinematics pass, one RNEA (gravity, or ``C q̇ + g``) and, for the posture term only,
     one ``M⁻¹`` per tick, on the controller's own Pinocchio workspace.
@@ -154,10 +157,10 @@ class CartesianImpedanceController:
         gains: Tool stiffness and damping, posture gains.
         coriolis: What bias the law cancels (see :class:`CoriolisCompensation`).
         singular_threshold: Eigenvalue of ``Λ⁻¹`` [1/kg] below which ``Λ`` is damped.
-        max_damping: ``λ²`` [1/kg] of that damping at an exact singularity.
+        max_damping: ``λ²`` [1/kg²] of that damping at an exact singularity.
     """
 
-    requires: ClassVar[Capability] = Capability.MODEL
+    requires: Capability = Capability.MODEL | Capability.TASK_REFERENCE
 
     def __init__(
         self,
@@ -201,8 +204,9 @@ class CartesianImpedanceController:
         self.model.check_v(state.v)
 
     def compute(self, state: RobotState, ref: Reference) -> TorqueCommand:
-        """Joint torques [N·m] for the tool reference ``ref.task`` and posture ``ref.q``."""
-        task = task_of(ref, _LAW)
+        """Joint torques [N·m] for the tool reference ``ref`` (a TaskReference: pose, twist
+        and posture); MissingTaskReference for any other reference."""
+        task = task_reference(ref, _LAW)
         q, v = state.q, state.v
         model, data, tool = self._pin_model, self._data, self._tool
         if self._with_coriolis:
@@ -218,7 +222,7 @@ class CartesianImpedanceController:
         wrench = self._K @ error + self._D @ (task.twist - J @ v)
         tau += J.T @ wrench
         if self._nullspace:
-            tau += self._project_nullspace(J, q, self._kn * (ref.q - q) - self._dn * v)
+            tau += self._project_nullspace(J, q, self._kn * (task.posture - q) - self._dn * v)
         return TorqueCommand(tau)
 
     def _project_nullspace(self, J: FloatArray, q: FloatArray, tau0: FloatArray) -> FloatArray:
@@ -227,13 +231,9 @@ class CartesianImpedanceController:
         M_inv = pin.computeMinverse(self._pin_model, self._data, q)
         M_inv[self._lower] = M_inv.T[self._lower]  # Pinocchio fills the upper triangle
         M_inv_JT = M_inv @ J.T
-        eigenvalues, eigenvectors = np.linalg.eigh(J @ M_inv_JT)
-        smallest = float(eigenvalues[0])
-        if smallest < self.singular_threshold:
-            damping = self.max_damping * (1.0 - (max(smallest, 0.0) / self.singular_threshold) ** 2)
-            inverse = eigenvalues / (eigenvalues**2 + damping)
-        else:
-            inverse = 1.0 / eigenvalues
+        inverse, eigenvectors, _ = damped_inverse(
+            J @ M_inv_JT, self.singular_threshold, self.max_damping
+        )
         task_force = eigenvectors @ (inverse * (eigenvectors.T @ (M_inv_JT.T @ tau0)))
         result: FloatArray = tau0 - J.T @ task_force
         return result

@@ -4,19 +4,21 @@ from __future__ import annotations
 
 import math
 from dataclasses import dataclass
-from typing import ClassVar
 
 import numpy as np
 import pinocchio as pin
 from scipy.linalg.lapack import dposv
 
-from roboctl._validation import ArrayLike, as_vector
 from roboctl.controllers.controller import Capability
-from roboctl.errors import InvalidGains, RoboctlError
+from roboctl.controllers.gains import _positive_number
+from roboctl.controllers.references import task_reference
+from roboctl.controllers.task_space.missing_contact_target import MissingContactTarget
+from roboctl.errors import InvalidGains, NonFiniteValue, RoboctlError
 from roboctl.models.robot_model import RobotModel
 from roboctl.types import FloatArray, Reference, RobotState, TorqueCommand
 
 _WORLD_ALIGNED = pin.ReferenceFrame.LOCAL_WORLD_ALIGNED
+_LAW = "HybridForcePositionController"
 
 
 @dataclass(frozen=True, kw_only=True)
@@ -29,12 +31,13 @@ class HybridGains:
         rotational_stiffness: Orientation stiffness [N·m/rad].
         rotational_damping: Orientation damping [N·m·s/rad].
         force_damping: Active damping ``D_f`` along the force direction [N·s/m]; it also sets
-            the approach speed, ``approach_force / D_f``.
+            the approach speed, ``(approach_force + f_d) / D_f``.
         force_proportional: Proportional gain of the force loop [-] (N of command per N of
             force error).
         force_integral: Integral gain of the force loop [1/s].
-        approach_force: Limit on the force loop's output [N]: the anti-windup bound, and what
-            drives the tool toward the surface in free space.
+        approach_force: How far [N] the force loop's output may exceed the target force:
+            ``f_a + f_d`` is the anti-windup bound, and what drives the tool toward the
+            surface in free space.
         force_filter_time: Time constant of the first-order low-pass on the measured contact
             force [s]; it spreads the force step of contact loss over a few ticks and cuts
             sensor noise.
@@ -78,12 +81,17 @@ class HybridGains:
 class HybridForcePositionController:
     """Raibert–Craig hybrid control: force along a surface normal, position across it.
 
-    The selection ``S = n nᵀ`` picks the force-controlled direction (the surface normal ``n``,
-    world frame, pointing out of the surface); ``I − S`` and the orientation are
-    position-controlled. With ``f`` the normal contact force measured by the F/T sensor (the
-    environment pushing the robot along ``n``) and ``e_f = f_d − f``::
+    The target comes from the :class:`~roboctl.types.TaskReference` each tick: its ``normal``
+    ``n`` (world frame, pointing out of the surface), its desired ``wrench`` (what the surface
+    should exert on the tool), whose normal component ``f_d = wrench · n`` (``ref.target_force``,
+    positive = pressing) is the force target, and its pose, twist and posture. The selection
+    ``S = n nᵀ`` picks the force-controlled direction; ``I − S`` and the orientation are
+    position-controlled (so the wrench's tangential force and its torque are not regulated,
+    and the pose reference's component along ``n`` is ignored). With ``f`` the normal contact
+    force measured by the F/T sensor (the environment pushing the robot along ``n``) and
+    ``e_f = f_d − f``::
 
-        u   = sat(k_p e_f + z, ±f_a),   ż = k_i e_f  unless u is saturated (anti-windup)
+        u   = sat(k_p e_f + z, ±(f_a + f_d)),   ż = k_i e_f  unless u is saturated (anti-windup)
         F   = (I − S)[Kp (x_d − x) + Kd (ẋ_d − ẋ) − f_t]  −  n (u + D_f ẋ·n)
         M   = Kr log(R_d Rᵀ) − Dr ω
         τ   = Jᵀ [F; M] + g(q) + N τ_posture
@@ -91,50 +99,45 @@ class HybridForcePositionController:
     The measured force is low-passed (time constant ``force_filter_time``) before use.
     ``f_t`` is the measured tangential contact force (friction), fed forward so that sliding
     does not drag the tool off its line. In free space ``e_f = f_d``: the force loop saturates
-    at ``f_a`` and the tool approaches at ``f_a / D_f`` — a guarded move, with no mode switch,
-    so making and losing contact never makes the torque jump. The integral removes the
-    steady-state force error that the proportional term alone leaves. ``N`` projects the
-    posture torque into the null space of ``Jᵀ`` (``N = I − Jᵀ (J Jᵀ + λ²I)⁻¹ J``).
+    at ``f_a + f_d`` and the tool approaches at ``(f_a + f_d) / D_f`` — a guarded move, with no
+    mode switch, so making and losing contact never makes the torque jump. The integral
+    removes the steady-state force error that the proportional term alone leaves. ``N``
+    projects the posture torque into the null space of ``Jᵀ``
+    (``N = I − Jᵀ (J Jᵀ + λ²I)⁻¹ J``).
+
+    ``S`` is rebuilt only when the normal changes (a different array with different values;
+    references are values, so an array is never modified in place once handed over).
 
     Args:
         model: The controller's model (gravity and kinematics).
         gains: See :class:`HybridGains`.
         control_period: Controller period [s] (integrates the force error).
-        normal: Surface normal ``n`` in the world frame (normalised here).
-        target_force: Desired normal contact force ``f_d`` [N], positive = pressing.
     """
 
-    requires: ClassVar[Capability] = Capability.MODEL | Capability.FT_SENSOR
+    requires: Capability = (
+        Capability.MODEL
+        | Capability.FT_SENSOR
+        | Capability.TASK_REFERENCE
+        | Capability.CONTACT_TARGET
+    )
 
-    def __init__(
-        self,
-        model: RobotModel,
-        gains: HybridGains,
-        *,
-        control_period: float,
-        normal: ArrayLike = (0.0, 0.0, 1.0),
-        target_force: float = 10.0,
-    ) -> None:
-        if not (math.isfinite(control_period) and control_period > 0):
-            raise ValueError(f"control_period must be positive [s], got {control_period}")
-        if not (math.isfinite(target_force) and target_force >= 0):
-            raise ValueError(f"target_force must be a non-negative force [N], got {target_force}")
-        n = as_vector("normal", normal, 3)
-        if np.linalg.norm(n) < 1e-9:
-            raise ValueError("normal must be a non-zero vector")
+    def __init__(self, model: RobotModel, gains: HybridGains, *, control_period: float) -> None:
         self.model = model
         self.gains = gains
-        self.control_period = float(control_period)
-        self.normal: FloatArray = n / np.linalg.norm(n)
-        self.target_force = float(target_force)
-        self._selection = np.outer(self.normal, self.normal)
-        self._position_selection = np.eye(3) - self._selection
+        self.control_period = _positive_number("control_period", control_period)
         self._pin_model = model.pinocchio_model
         self._data = self._pin_model.createData()
         self._tool = model.frame_id(model.tool_frame)
         self._integral = 0.0
         self._filtered_force: FloatArray | None = None
-        self._filter_gain = control_period / (control_period + gains.force_filter_time)
+        self._filter_gain = self.control_period / (self.control_period + gains.force_filter_time)
+        self._posture = gains.null_space_stiffness > 0 or gains.null_space_damping > 0
+        # The contact normal last seen (the reference's array, for the identity check), its
+        # values, the unit normal and the position selection I − n nᵀ built from it.
+        self._normal_seen: FloatArray | None = None
+        self._normal_values = np.full(3, np.nan)
+        self._normal = np.zeros(3)
+        self._position_selection = np.eye(3)
 
     @property
     def dof(self) -> int:
@@ -154,19 +157,39 @@ class HybridForcePositionController:
         self._filtered_force = None
 
     def compute(self, state: RobotState, ref: Reference) -> TorqueCommand:
-        """Joint torques [N·m] from the tool reference ``ref.task`` and the measured wrench."""
-        task, wrench = ref.task, state.wrench
-        if task is None:
-            raise RoboctlError("hybrid force/position control needs a tool reference (ref.task)")
+        """Joint torques [N·m] from the task reference ``ref`` (pose, posture and contact
+        target: ``normal``, ``wrench``) and the measured wrench.
+
+        Raises:
+            MissingTaskReference: ``ref`` is not a TaskReference.
+            MissingContactTarget: It has no ``normal`` or no ``wrench`` (or a zero normal).
+        """
+        task = task_reference(ref, _LAW)
+        normal, desired, wrench = task.normal, task.wrench, state.wrench
+        if normal is None or desired is None:
+            missing = ("normal",) * (normal is None) + ("wrench",) * (desired is None)
+            raise MissingContactTarget(_LAW, missing)
         if wrench is None:
-            raise RoboctlError("hybrid force/position control needs a measured wrench")
+            raise RoboctlError(
+                f"{_LAW} needs the tool wrench in RobotState.wrench, got None; fit the plant "
+                "with a ForceTorqueSensor or run a MomentumObserver in an EstimatorPipeline"
+            )
+        if normal is not self._normal_seen:
+            self._set_normal(normal)
+        n = self._normal
+        target_force = float(desired[:3] @ n)
+        if not target_force >= 0.0:
+            raise RoboctlError(
+                f"{_LAW} presses on a surface: the reference's normal force wrench · normal must "
+                f"be ≥ 0 N, got {target_force:.6g} N; the wrench is what the surface exerts on "
+                "the tool, so pressing on a +z table is a positive wrench[2]"
+            )
         g = self.gains
         model, data, q, v = self._pin_model, self._data, state.q, state.v
         J = pin.computeFrameJacobian(model, data, q, self._tool, _WORLD_ALIGNED)
         pose = data.oMf[self._tool]
         gravity = pin.computeGeneralizedGravity(model, data, q)
         twist = J @ v
-        n = self.normal
 
         # Force loop along n: PI on the low-passed force, output saturated (anti-windup by
         # clamping the integral).
@@ -174,9 +197,9 @@ class HybridForcePositionController:
             self._filtered_force = np.array(wrench[:3], dtype=float)
         self._filtered_force += self._filter_gain * (wrench[:3] - self._filtered_force)
         contact_force = self._filtered_force
-        force_error = self.target_force - float(contact_force @ n)
+        force_error = target_force - float(contact_force @ n)
         unsaturated = g.force_proportional * force_error + self._integral
-        limit = g.approach_force + self.target_force
+        limit = g.approach_force + target_force
         u = min(max(unsaturated, -limit), limit)
         if u == unsaturated or (unsaturated > limit) != (force_error > 0):
             self._integral += self.control_period * g.force_integral * force_error
@@ -196,8 +219,8 @@ class HybridForcePositionController:
         moment = g.rotational_stiffness * rotation_error - g.rotational_damping * twist[3:]
 
         tau = J.T @ np.concatenate([force, moment]) + gravity
-        if g.null_space_stiffness > 0 or g.null_space_damping > 0:
-            posture = g.null_space_stiffness * (ref.q - q) - g.null_space_damping * v
+        if self._posture:
+            posture = g.null_space_stiffness * (task.posture - q) - g.null_space_damping * v
             JJt = J @ J.T
             JJt[np.diag_indices(6)] += 1e-4
             # LAPACK's Cholesky solve directly: JJᵀ + λ²I is positive definite, and dposv
@@ -207,3 +230,20 @@ class HybridForcePositionController:
                 projected = np.linalg.solve(JJt, J @ posture)
             tau += posture - J.T @ projected
         return TorqueCommand(tau)
+
+    def _set_normal(self, normal: FloatArray) -> None:
+        """Take ``normal`` as the contact normal; rebuild ``I − n nᵀ`` if its values changed."""
+        self._normal_seen = normal
+        if np.array_equal(normal, self._normal_values):
+            return
+        values = np.array(normal, dtype=float)
+        if values.shape != (3,):
+            raise MissingContactTarget(_LAW, ("normal",), got=f"a shape-{values.shape}")
+        if not np.isfinite(values).all():
+            raise NonFiniteValue("TaskReference.normal", values)
+        length = float(np.linalg.norm(values))
+        if length == 0.0:
+            raise MissingContactTarget(_LAW, ("normal",), got="a zero")
+        self._normal_values = values
+        self._normal = values / length
+        self._position_selection = np.eye(3) - np.outer(self._normal, self._normal)

@@ -3,7 +3,6 @@
 from __future__ import annotations
 
 from dataclasses import dataclass
-from typing import ClassVar
 
 import numpy as np
 import pinocchio as pin
@@ -15,7 +14,7 @@ from roboctl.controllers.gains import (
     _matching_sizes,
     _positive_number,
 )
-from roboctl.controllers.task_space.missing_task_reference import task_of
+from roboctl.controllers.references import task_reference
 from roboctl.controllers.task_space.target_impedance import TargetImpedance, _validate_target
 from roboctl.errors import RoboctlError
 from roboctl.models.robot_model import RobotModel
@@ -91,8 +90,10 @@ class ImpedanceController:
     """Target impedance ``M_d ë + D_d ė + K_d e = F_ext`` of the tool, by inverse dynamics.
 
     ``e = x − x_d = [p − p_d; log₃(R R_dᵀ)]`` (world axes, tool origin, linear first),
-    ``ė = J q̇ − ẋ_d``, and ``F_ext`` is ``state.wrench``: the wrench the environment exerts on
-    the robot at the tool, from a wrist F/T sensor or a momentum observer. The law
+    ``ė = J q̇ − ẋ_d``, with ``x_d, ẋ_d, ẍ_d`` the :class:`~roboctl.types.TaskReference`'s
+    ``pose``, ``twist`` and ``acceleration`` and ``q_p`` its ``posture``; ``F_ext`` is
+    ``state.wrench``: the wrench the environment exerts on the robot at the tool, from a wrist
+    F/T sensor or a momentum observer. The law
 
     1. commands the task acceleration ``ẍ_cmd = ẍ_d + M_d⁻¹ (F_ext − D_d ė − K_d e)``;
     2. resolves it to joints, ``q̈_r = J̄ (ẍ_cmd − J̇ q̇) + (I − J̄ J) q̈₀`` with ``J̄ = M⁻¹ Jᵀ Λ``
@@ -113,12 +114,16 @@ class ImpedanceController:
     directly. Choosing ``M_d = Λ`` would make force sensing unnecessary; with ``M_d ≠ Λ`` the
     force feedback ``Jᵀ (Λ M_d⁻¹ − I) F_ext`` is what shapes the apparent inertia.
 
+    The law regulates the pose: the *measured* wrench shapes the response, a desired
+    ``ref.wrench`` is not used (the contact force is ``K_d`` times how far below a surface the
+    pose reference lies).
+
     Args:
         model: The robot model (its tool frame is the task frame).
         gains: Target impedance and posture gains.
     """
 
-    requires: ClassVar[Capability] = Capability.MODEL | Capability.FT_SENSOR
+    requires: Capability = Capability.MODEL | Capability.FT_SENSOR | Capability.TASK_REFERENCE
 
     def __init__(self, model: RobotModel, gains: ImpedanceGains) -> None:
         self.model = model
@@ -142,8 +147,9 @@ class ImpedanceController:
         self.model.check_v(state.v)
 
     def compute(self, state: RobotState, ref: Reference) -> TorqueCommand:
-        """Joint torques [N·m] for the tool reference ``ref.task`` and posture ``ref.q``."""
-        task = task_of(ref, _LAW)
+        """Joint torques [N·m] for the tool reference ``ref`` (a TaskReference: pose, twist,
+        acceleration and posture); MissingTaskReference for any other reference."""
+        task = task_reference(ref, _LAW)
         wrench = state.wrench
         if wrench is None:
             raise RoboctlError(
@@ -164,7 +170,7 @@ class ImpedanceController:
         )
         a = J_bar @ (task_acceleration - terms.frame_bias_acceleration_world())
         if self._posture:
-            a0 = self._kn * (ref.q - q) - self._dn * v
+            a0 = self._kn * (task.posture - q) - self._dn * v
             a += a0 - J_bar @ (J @ a0)
         tau: FloatArray = terms.M @ a + terms.h - J.T @ wrench
         return TorqueCommand(tau)

@@ -4,7 +4,6 @@ from __future__ import annotations
 
 from collections.abc import Sequence
 from dataclasses import dataclass
-from typing import ClassVar
 
 import numpy as np
 import pinocchio as pin
@@ -12,11 +11,11 @@ from scipy.linalg import lapack
 
 from roboctl.controllers.controller import Capability
 from roboctl.controllers.gains import _gain_vector, _matching_sizes, _positive_number
-from roboctl.controllers.task_space.missing_task_reference import task_of
+from roboctl.controllers.references import task_reference
 from roboctl.controllers.task_space.null_space.null_space_task import NullSpaceTask
 from roboctl.controllers.task_space.null_space.posture import PostureTask
 from roboctl.errors import DimensionMismatch, InvalidGains
-from roboctl.models.robot_model import RobotModel
+from roboctl.models.robot_model import RobotModel, damped_inverse
 from roboctl.types import FloatArray, Reference, RobotState, TorqueCommand
 
 _LAW = "OperationalSpaceController"
@@ -122,9 +121,13 @@ class OperationalSpaceController:
     in general the orientation loop is the PD on SO(3) with ``ė`` approximating the
     derivative of ``log₃``.
 
+    ``x_d, ẋ_d, ẍ_d`` are the :class:`~roboctl.types.TaskReference`'s ``pose``, ``twist`` and
+    ``acceleration``; the null-space tasks read the rest of it (the posture task its
+    ``posture``).
+
     Near a singularity ``Λ = (J M⁻¹ Jᵀ)⁻¹`` is damped as in ``operational_space()``
-    (Chiaverini's variable damping: ``λ² = max_damping (1 − (σ/threshold)²)`` below the
-    threshold on the smallest eigenvalue ``σ`` of ``Λ⁻¹``), so the torque stays bounded; the
+    (Chiaverini's variable damping, :func:`~roboctl.models.robot_model.damped_inverse`, on the
+    smallest eigenvalue ``σ`` of ``Λ⁻¹``), so the torque stays bounded; the
     task then loses exactness along the singular direction only. The ``Λ`` solve uses a
     Cholesky factor away from singularities (one eigendecomposition only near them), which
     keeps the tick cheap.
@@ -137,10 +140,10 @@ class OperationalSpaceController:
             arm needs to keep its self-motion damped; ``()`` for none.
         frame: Task frame (default: the model's tool frame).
         singular_threshold: Eigenvalue of ``Λ⁻¹`` [1/kg] below which ``Λ`` is damped.
-        max_damping: Damping ``λ²`` [1/kg] at an exact singularity.
+        max_damping: Damping ``λ²`` [1/kg²] at an exact singularity.
     """
 
-    requires: ClassVar[Capability] = Capability.MODEL
+    requires: Capability = Capability.MODEL | Capability.TASK_REFERENCE
 
     def __init__(
         self,
@@ -190,8 +193,9 @@ class OperationalSpaceController:
         self.model.check_v(state.v)
 
     def compute(self, state: RobotState, ref: Reference) -> TorqueCommand:
-        """Joint torques [N·m] for the tool reference ``ref.task`` (posture: ``ref.q``)."""
-        task = task_of(ref, _LAW)
+        """Joint torques [N·m] for the tool reference ``ref`` (a TaskReference);
+        MissingTaskReference for any other reference."""
+        task = task_reference(ref, _LAW)
         terms = self.model.at(state.q, state.v)
         frame = self.frame
         J = terms.frame_jacobian_world(frame)
@@ -209,9 +213,9 @@ class OperationalSpaceController:
         rhs[:, :6] = J.T
         tau = terms.h.copy()
         if self.null_space_tasks:
-            tau0 = self.null_space_tasks[0].torque(terms, state, ref)
+            tau0 = self.null_space_tasks[0].torque(terms, state, task)
             for extra in self.null_space_tasks[1:]:
-                tau0 += extra.torque(terms, state, ref)
+                tau0 += extra.torque(terms, state, task)
             rhs[:, 6] = tau0
             tau += tau0
         else:
@@ -235,11 +239,8 @@ class OperationalSpaceController:
             if info == 0:
                 result: FloatArray = solution
                 return result
-        eigenvalues, eigenvectors = np.linalg.eigh(Lambda_inv)
-        smallest = max(float(eigenvalues[0]), 0.0)
-        damping = 0.0
-        if smallest < self.singular_threshold:
-            damping = self.max_damping * (1.0 - (smallest / self.singular_threshold) ** 2)
-        inverse = eigenvalues / (eigenvalues**2 + damping)
+        inverse, eigenvectors, _ = damped_inverse(
+            Lambda_inv, self.singular_threshold, self.max_damping
+        )
         result = eigenvectors @ (inverse * (eigenvectors.T @ rhs))
         return result

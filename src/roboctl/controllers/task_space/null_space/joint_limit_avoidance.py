@@ -8,7 +8,7 @@ from roboctl._validation import ArrayLike, broadcast_vector
 from roboctl.controllers.gains import _inertia_diagonal, _positive_number
 from roboctl.errors import InvalidGains
 from roboctl.models.robot_model import DynamicsTerms, RobotModel
-from roboctl.types import FloatArray, Reference, RobotState
+from roboctl.types import FloatArray, RobotState, TaskReference
 
 # Distances to a limit are floored here [rad] so the barrier stays finite past a limit.
 _SMALLEST_DISTANCE = 1e-4
@@ -82,7 +82,7 @@ class JointLimitAvoidance:
         """Number of joints."""
         return self._dof
 
-    def torque(self, terms: DynamicsTerms, state: RobotState, ref: Reference) -> FloatArray:
+    def torque(self, terms: DynamicsTerms, state: RobotState, ref: TaskReference) -> FloatArray:
         """Barrier plus one-sided damping torque [N·m]; zero in the middle band."""
         q, v = state.q, state.v
         tau = np.zeros(self._dof)

@@ -5,7 +5,7 @@ from __future__ import annotations
 from typing import Protocol, runtime_checkable
 
 from roboctl.models.robot_model import DynamicsTerms
-from roboctl.types import FloatArray, Reference, RobotState
+from roboctl.types import FloatArray, RobotState, TaskReference
 
 
 @runtime_checkable
@@ -15,8 +15,10 @@ class NullSpaceTask(Protocol):
     The operational-space controller sums the tasks' torques and projects the sum with the
     dynamically consistent null-space projector ``N = I − Jᵀ J̄ᵀ``, so a task can never
     disturb the tool's acceleration; it only shapes the self-motion. A task receives the
-    dynamics already computed for this tick (``terms``) and must not evaluate the model at
-    another state. Tasks hold no memory: the same inputs give the same torque.
+    dynamics already computed for this tick (``terms``; it must not evaluate the model at
+    another state) and the tick's :class:`~roboctl.types.TaskReference` (``ref.posture`` is the
+    joint posture a posture task pulls toward). Tasks hold no memory: the same inputs give the
+    same torque.
     """
 
     @property
@@ -24,6 +26,6 @@ class NullSpaceTask(Protocol):
         """Number of joints the task is written for."""
         ...
 
-    def torque(self, terms: DynamicsTerms, state: RobotState, ref: Reference) -> FloatArray:
+    def torque(self, terms: DynamicsTerms, state: RobotState, ref: TaskReference) -> FloatArray:
         """``τ₀`` (n,) [N·m] before projection, a new array the caller may modify."""
         ...

@@ -4,11 +4,11 @@ from __future__ import annotations
 
 from roboctl.controllers.gains import PDGains
 from roboctl.models.robot_model import DynamicsTerms, RobotModel
-from roboctl.types import FloatArray, Reference, RobotState
+from roboctl.types import FloatArray, RobotState, TaskReference
 
 
 class PostureTask:
-    """``τ₀ = Kp (q_posture − q) − Kd q̇`` with ``q_posture = ref.q``.
+    """``τ₀ = Kp (q_posture − q) − Kd q̇`` with ``q_posture = ref.posture``.
 
     Projected into the null space it moves the arm along its self-motion toward the posture
     (exactly onto it when the posture is consistent with the tool pose) and damps the
@@ -38,8 +38,8 @@ class PostureTask:
         """Number of joints."""
         return self._dof
 
-    def torque(self, terms: DynamicsTerms, state: RobotState, ref: Reference) -> FloatArray:
-        """``Kp (ref.q − q) − Kd q̇`` [N·m]."""
-        tau = self._kp * (ref.q - state.q)
+    def torque(self, terms: DynamicsTerms, state: RobotState, ref: TaskReference) -> FloatArray:
+        """``Kp (ref.posture − q) − Kd q̇`` [N·m]."""
+        tau = self._kp * (ref.posture - state.q)
         tau -= self._kd * state.v
         return tau

@@ -10,7 +10,7 @@ import numpy as np
 from roboctl.controllers.gains import _positive_number
 from roboctl.controllers.task_space.null_space.capsule import Capsule, segment_closest_points
 from roboctl.models.robot_model import DynamicsTerms, RobotModel
-from roboctl.types import FloatArray, Reference, RobotState
+from roboctl.types import FloatArray, RobotState, TaskReference
 
 # Distances are floored here [m] so the barrier stays finite if capsules do interpenetrate.
 _SMALLEST_DISTANCE = 1e-3
@@ -128,7 +128,7 @@ class SelfCollisionAvoidance:
         distance = axis_distance - self._radius[a] - self._radius[b]
         return CapsuleDistances(distance, point_a, point_b, normal)
 
-    def torque(self, terms: DynamicsTerms, state: RobotState, ref: Reference) -> FloatArray:
+    def torque(self, terms: DynamicsTerms, state: RobotState, ref: TaskReference) -> FloatArray:
         """Repulsive torque [N·m] of the pairs closer than ``activation``; zero otherwise."""
         result = self.distances(terms)
         tau = np.zeros(self._dof)

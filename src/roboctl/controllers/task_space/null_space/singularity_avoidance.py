@@ -7,7 +7,7 @@ from scipy.linalg import lapack
 
 from roboctl.controllers.gains import _positive_number
 from roboctl.models.robot_model import DynamicsTerms, RobotModel
-from roboctl.types import FloatArray, Reference, RobotState
+from roboctl.types import FloatArray, RobotState, TaskReference
 
 _REVOLUTE = ("JointModelRX", "JointModelRY", "JointModelRZ", "JointModelRevoluteUnaligned")
 
@@ -80,7 +80,7 @@ class SingularityAvoidance:
         gradient: FloatArray = (z * from_k_on).sum(axis=0) + (L * before_k).sum(axis=0)
         return gradient
 
-    def torque(self, terms: DynamicsTerms, state: RobotState, ref: Reference) -> FloatArray:
+    def torque(self, terms: DynamicsTerms, state: RobotState, ref: TaskReference) -> FloatArray:
         """``k ∇w − d q̇`` [N·m]."""
         tau = self.gain * self.gradient(terms.frame_jacobian_world(self.frame))
         tau -= self.damping * state.v

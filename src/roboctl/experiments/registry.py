@@ -1,5 +1,8 @@
 """Controllers by name, for scenario files and the CLI (the only place names are strings).
 
+The registry lives with the experiments, where setups are built: the laws themselves know no
+names.
+
 Each entry builds its law with default gains for the robot at hand; a scenario or the command
 line may override individual gains by name (``--gain kp=400``). Overrides are checked against
 the law's gain fields, so a typo is an error listing the valid names, never silently ignored.
@@ -22,10 +25,10 @@ from roboctl.controllers.joint.adaptive import (
 )
 from roboctl.controllers.joint.computed_torque import (
     ComputedTorqueController,
-    ComputedTorqueGains,
 )
 from roboctl.controllers.joint.hinf import HInfinityController, HInfinityDesign
 from roboctl.controllers.joint.ilc import LearnedFeedforwardController
+from roboctl.controllers.joint.ilc_update import IterativeLearningUpdate
 from roboctl.controllers.joint.joint_impedance import JointImpedanceController, JointImpedanceGains
 from roboctl.controllers.joint.mpc import MPCController, MPCSettings
 from roboctl.controllers.joint.pd_gravity import PDGravityController
@@ -52,8 +55,13 @@ from roboctl.models.friction import JointFriction
 from roboctl.models.robot_model import RobotModel
 
 GainSet = TypeVar("GainSet")
-#: A gain override: one number for every joint (or axis), or one value per joint.
-GainValue = float | Sequence[float]
+#: Natural frequency [rad/s] of the registry's PD + gravity gains (and of ILC's feedback).
+PD_NATURAL_FREQUENCY = 20.0
+#: Trials iterative learning control runs unless told: enough for its error to fall an order
+#: of magnitude on the default moves.
+ILC_TRIALS = 5
+#: A gain override: one number for every joint (or axis), one value per joint, or a matrix.
+GainValue = float | Sequence[float] | Sequence[Sequence[float]]
 
 
 class BuildContext(NamedTuple):
@@ -64,8 +72,6 @@ class BuildContext(NamedTuple):
         control_period: Controller period [s].
         gains: Gain overrides by field name (a scalar applies to every joint).
         friction: The robot's published friction law, for laws that compensate it.
-        target_force: Desired contact force [N] for force-controlling laws.
-        surface_normal: Contact surface normal (world) for force-controlling laws.
         policy: Path of a trained policy (``roboctl train --out``) for the ``policy`` law.
     """
 
@@ -73,9 +79,24 @@ class BuildContext(NamedTuple):
     control_period: float = 1e-3
     gains: Mapping[str, GainValue] = {}
     friction: JointFriction | None = None
-    target_force: float = 10.0
-    surface_normal: tuple[float, float, float] = (0.0, 0.0, 1.0)
     policy: str = ""
+
+
+class BuiltController(NamedTuple):
+    """A controller as a registry entry built it.
+
+    Attributes:
+        controller: The law, ready to run.
+        gains: The gain set it uses (defaults with the overrides applied), for writing the
+            setup back to a scenario file; ``None`` for laws whose gains are not a gain set
+            (a trained policy).
+        learning: For laws that learn over repeated trials (iterative learning control), the
+            trial-to-trial update; ``None`` otherwise.
+    """
+
+    controller: Controller
+    gains: object | None
+    learning: IterativeLearningUpdate | None = None
 
 
 class ControllerEntry(NamedTuple):
@@ -85,14 +106,22 @@ class ControllerEntry(NamedTuple):
         name: Registry name.
         summary: One line on the law.
         build: Builds the controller from a :class:`BuildContext`.
-        task_space: Whether the law tracks a tool reference (``Reference.task``) rather than
+        task_space: Whether the law tracks a tool reference (a ``TaskReference``) rather than
             joint positions.
+        needs_artifact: Whether the law needs a file made beforehand (a trained policy).
+        learns: Whether the law learns over repeated trials (its setup runs ``trials`` of
+            them; a comparison reports the last and discloses the rehearsal).
+        default_trials: Trials a learning law runs when nothing says how many (``run``,
+            ``compare`` and ``advise`` alike).
     """
 
     name: str
     summary: str
-    build: Callable[[BuildContext], Controller]
+    build: Callable[[BuildContext], BuiltController]
     task_space: bool = False
+    needs_artifact: bool = False
+    learns: bool = False
+    default_trials: int = 1
 
 
 def with_overrides(defaults: GainSet, overrides: Mapping[str, GainValue]) -> GainSet:
@@ -113,68 +142,87 @@ def with_overrides(defaults: GainSet, overrides: Mapping[str, GainValue]) -> Gai
     return dataclasses.replace(defaults, **changes)
 
 
-def _pd_gravity(context: BuildContext) -> Controller:
+def _pd_gravity_gains(context: BuildContext) -> PDGains:
     # ω = 20 rad/s per joint: stiff enough to track, slow enough for 1 kHz (ω·dt = 0.02).
-    gains = PDGains.critically_damped(context.model, natural_frequency=20.0)
-    return PDGravityController(context.model, with_overrides(gains, context.gains))
+    gains = PDGains.critically_damped(context.model, natural_frequency=PD_NATURAL_FREQUENCY)
+    return with_overrides(gains, context.gains)
 
 
-def _pid(context: BuildContext) -> Controller:
+def _pd_gravity(context: BuildContext) -> BuiltController:
+    gains = _pd_gravity_gains(context)
+    return BuiltController(PDGravityController(context.model, gains), gains)
+
+
+def _pid(context: BuildContext) -> BuiltController:
     gains = with_overrides(PIDGains.defaults(context.model), context.gains)
-    return PIDController(context.model, gains, control_period=context.control_period)
+    return BuiltController(
+        PIDController(context.model, gains, control_period=context.control_period), gains
+    )
 
 
-def _computed_torque(context: BuildContext) -> Controller:
-    gains = with_overrides(ComputedTorqueGains.defaults(context.model), context.gains)
-    return ComputedTorqueController(context.model, gains, friction=context.friction)
+def _computed_torque(context: BuildContext) -> BuiltController:
+    gains = with_overrides(ComputedTorqueController.default_gains(context.model), context.gains)
+    return BuiltController(
+        ComputedTorqueController(context.model, gains, friction=context.friction), gains
+    )
 
 
-def _sliding_mode(context: BuildContext) -> Controller:
+def _sliding_mode(context: BuildContext) -> BuiltController:
     gains = with_overrides(SlidingModeGains.defaults(context.model), context.gains)
-    return SlidingModeController(context.model, gains)
+    return BuiltController(SlidingModeController(context.model, gains), gains)
 
 
-def _adaptive(context: BuildContext) -> Controller:
+def _adaptive(context: BuildContext) -> BuiltController:
     # Payload adaptation: the arm's own parameters stay known, the tool load is learned.
     gains = with_overrides(AdaptiveGains.defaults(context.model), context.gains)
-    return AdaptiveController(
+    controller = AdaptiveController(
         context.model,
         gains,
         control_period=context.control_period,
         adapted=AdaptedParameters.PAYLOAD,
     )
+    return BuiltController(controller, gains)
 
 
-def _hinf(context: BuildContext) -> Controller:
+def _hinf(context: BuildContext) -> BuiltController:
     # ωb = 20 rad/s PD inner loop + H∞ outer loop; one synthesis shared by all joints.
     design = with_overrides(HInfinityDesign.defaults(context.model), context.gains)
-    return HInfinityController(context.model, design, control_period=context.control_period)
+    return BuiltController(
+        HInfinityController(context.model, design, control_period=context.control_period),
+        design,
+    )
 
 
-def _ilc(context: BuildContext) -> Controller:
-    # One trial's view: PD + gravity plus a (still empty) learned feed-forward table; the
-    # trial-to-trial learning is runtime.run_trials' job.
-    feedback = _pd_gravity(context)
+def _ilc(context: BuildContext) -> BuiltController:
+    # PD + gravity feedback plus a learned feed-forward table (empty before the first trial),
+    # with the P-type update matched to the feedback's bandwidth; the trial-to-trial learning
+    # is runtime.run_trials' job.
+    gains = _pd_gravity_gains(context)
+    feedback = PDGravityController(context.model, gains)
     table = np.zeros((1, context.model.dof))
-    return LearnedFeedforwardController(feedback, table, context.control_period)
+    update = IterativeLearningUpdate.matched_to_pd(
+        gains, natural_frequency=PD_NATURAL_FREQUENCY, control_period=context.control_period
+    )
+    controller = LearnedFeedforwardController(feedback, table, context.control_period)
+    return BuiltController(controller, gains, update)
 
 
-def _cartesian_impedance(context: BuildContext) -> Controller:
+def _cartesian_impedance(context: BuildContext) -> BuiltController:
     gains = with_overrides(CartesianImpedanceGains.defaults(context.model), context.gains)
-    return CartesianImpedanceController(context.model, gains)
+    return BuiltController(CartesianImpedanceController(context.model, gains), gains)
 
 
-def _impedance(context: BuildContext) -> Controller:
+def _impedance(context: BuildContext) -> BuiltController:
     gains = with_overrides(ImpedanceGains.defaults(context.model), context.gains)
-    return ImpedanceController(context.model, gains)
+    return BuiltController(ImpedanceController(context.model, gains), gains)
 
 
-def _joint_impedance(context: BuildContext) -> Controller:
+def _joint_impedance(context: BuildContext) -> BuiltController:
     gains = with_overrides(JointImpedanceGains.defaults(context.model), context.gains)
-    return JointImpedanceController(context.model, gains)
+    return BuiltController(JointImpedanceController(context.model, gains), gains)
 
 
-def _admittance(context: BuildContext) -> Controller:
+def _admittance(context: BuildContext) -> BuiltController:
     # A stiff inner Cartesian impedance tracks the compliant reference the shaper produces.
     inner = CartesianImpedanceController(
         context.model,
@@ -184,49 +232,49 @@ def _admittance(context: BuildContext) -> Controller:
         coriolis=CoriolisCompensation.CORIOLIS,
     )
     gains = with_overrides(AdmittanceGains.defaults(context.model), context.gains)
-    return AdmittanceController(inner, gains, context.control_period)
+    return BuiltController(AdmittanceController(inner, gains, context.control_period), gains)
 
 
-def _osc(context: BuildContext) -> Controller:
+def _osc(context: BuildContext) -> BuiltController:
     # ω = 20 rad/s on every task axis, but ω·dt ≤ 0.05 for slow control loops.
     omega = min(20.0, 0.05 / context.control_period)
-    gains = OperationalSpaceGains.from_natural_frequency(omega)
-    return OperationalSpaceController(context.model, with_overrides(gains, context.gains))
+    gains = with_overrides(OperationalSpaceGains.from_natural_frequency(omega), context.gains)
+    return BuiltController(OperationalSpaceController(context.model, gains), gains)
 
 
-def _mpc(context: BuildContext) -> Controller:
+def _mpc(context: BuildContext) -> BuiltController:
     # iLQR, 20 knots × 10 ms, re-solved every 10 ticks (100 Hz), affine policy in between.
     settings = with_overrides(MPCSettings.defaults(context.model), context.gains)
-    return MPCController(context.model, settings, control_period=context.control_period)
+    return BuiltController(
+        MPCController(context.model, settings, control_period=context.control_period), settings
+    )
 
 
-def _policy(context: BuildContext) -> Controller:
+def _policy(context: BuildContext) -> BuiltController:
     if not context.policy:
         raise ValueError(
             "controller 'policy' needs the folder a `roboctl train --out DIR` run wrote: "
             "pass --policy DIR (scenario: controller.policy)"
         )
-    from roboctl.learning import PolicyController  # needs the rl extra
+    from roboctl.learning.policy_controller import PolicyController  # needs the rl extra
 
-    controller: Controller = PolicyController.load(context.policy, model=context.model)
-    period = controller.control_period  # type: ignore[attr-defined]
+    controller = PolicyController.load(context.policy, model=context.model)
+    period = controller.control_period
     if abs(period - context.control_period) > 1e-12:
         raise ValueError(
             f"the policy was trained at a control period of {period:g} s; set the run's "
             f"control period to it (--control-period {period:g})"
         )
-    return controller
+    return BuiltController(controller, None)
 
 
-def _hybrid(context: BuildContext) -> Controller:
+def _hybrid(context: BuildContext) -> BuiltController:
+    # The target force and the surface normal come with the task reference, tick by tick.
     gains = with_overrides(HybridGains.defaults(context.model), context.gains)
-    return HybridForcePositionController(
-        context.model,
-        gains,
-        control_period=context.control_period,
-        normal=context.surface_normal,
-        target_force=context.target_force,
+    controller = HybridForcePositionController(
+        context.model, gains, control_period=context.control_period
     )
+    return BuiltController(controller, gains)
 
 
 CONTROLLERS: dict[str, ControllerEntry] = {
@@ -248,10 +296,15 @@ CONTROLLERS: dict[str, ControllerEntry] = {
             "ilc",
             "iterative learning control: learned feed-forward over PD + gravity (--trials)",
             _ilc,
+            learns=True,
+            default_trials=ILC_TRIALS,
         ),
         ControllerEntry("mpc", "model predictive control (iLQR, receding horizon)", _mpc),
         ControllerEntry(
-            "policy", "a trained RL policy (--policy DIR; needs the rl extra)", _policy
+            "policy",
+            "a trained RL policy (--policy DIR; needs the rl extra)",
+            _policy,
+            needs_artifact=True,
         ),
         ControllerEntry("joint_impedance", "joint PD+ impedance", _joint_impedance),
         ControllerEntry(
@@ -294,10 +347,8 @@ def build_controller(
     control_period: float = 1e-3,
     gains: Mapping[str, GainValue] | None = None,
     friction: JointFriction | None = None,
-    target_force: float = 10.0,
-    surface_normal: tuple[float, float, float] = (0.0, 0.0, 1.0),
     policy: str = "",
-) -> Controller:
+) -> BuiltController:
     """The controller called ``name`` for ``model``, default gains unless overridden.
 
     Args:
@@ -306,19 +357,41 @@ def build_controller(
         control_period: Controller period [s].
         gains: Gain overrides by field name.
         friction: Friction law available for compensation.
-        target_force: Desired contact force [N] for force-controlling laws.
-        surface_normal: Contact surface normal (world) for force-controlling laws.
         policy: Path of a trained policy for the ``policy`` law.
 
     Raises:
         UnknownName: For an unknown controller or gain name.
-        InvalidGains: For a gain value the law rejects.
+        InvalidGains: For a gain value the law rejects (a value of the wrong kind, too).
     """
     entry = controller_entry(name)
-    context = BuildContext(
-        model, control_period, dict(gains or {}), friction, target_force, surface_normal, policy
-    )
+    context = BuildContext(model, control_period, dict(gains or {}), friction, policy)
     try:
         return entry.build(context)
-    except TypeError as e:  # a gain value of the wrong kind (e.g. a string)
-        raise InvalidGains(", ".join(sorted(context.gains)) or name, str(e)) from e
+    except TypeError as e:
+        # Only a gain override of the wrong kind (e.g. a string for a number) is the user's
+        # gain problem; any other TypeError is a bug and keeps its traceback.
+        if not context.gains:
+            raise
+        raise InvalidGains(", ".join(sorted(context.gains)), str(e)) from e
+
+
+def gain_values(gains: object) -> dict[str, GainValue]:
+    """The fields of a gain set as scenario values (numbers, per-joint lists, matrices as
+    nested lists); fields that are not numeric (enums, flags) are left out."""
+    if not dataclasses.is_dataclass(gains) or isinstance(gains, type):
+        return {}
+    values: dict[str, GainValue] = {}
+    for f in dataclasses.fields(gains):
+        if not f.init:
+            continue
+        value = getattr(gains, f.name)
+        if isinstance(value, bool):
+            continue
+        if isinstance(value, int | float | np.floating | np.integer):
+            values[f.name] = float(value)
+        elif isinstance(value, np.ndarray) and value.dtype.kind in "fiu" and value.ndim <= 2:
+            # A one-entry vector is a gain for every joint: written as the number it was.
+            values[f.name] = (
+                float(value[0]) if value.shape == (1,) else value.astype(float).tolist()
+            )
+    return values
