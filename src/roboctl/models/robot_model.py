@@ -186,6 +186,12 @@ class RobotModel:
         q, v, a = self.check_q(q), self.check_v(v), self.check_v(a, "a")
         return np.array(pin.rnea(self._model, self._claim(), q, v, a))
 
+    def rnea(self, q: FloatArray, v: FloatArray, a: FloatArray) -> FloatArray:
+        """:meth:`inverse_dynamics` without the argument checks, for a law's hot path: the
+        caller guarantees float vectors of the robot's length (a law checks its state at
+        ``reset``, and the engine checks every layer's joints before the first tick)."""
+        return np.array(pin.rnea(self._model, self._claim(), q, v, a))
+
     def forward_dynamics(self, q: ArrayLike, v: ArrayLike, tau: ArrayLike) -> FloatArray:
         """Joint accelerations ``a = M⁻¹ (τ − h)`` [rad/s²] by the articulated-body algorithm."""
         q, v, tau = self.check_q(q), self.check_v(v), self.check_v(tau, "tau")

@@ -3,8 +3,10 @@
 from __future__ import annotations
 
 import enum
+import importlib
 import math
-from collections.abc import Sequence
+from collections.abc import Callable, Sequence
+from typing import cast
 
 import mujoco
 import numpy as np
@@ -24,6 +26,23 @@ from roboctl.types import FloatArray, RobotState, SensorReading
 
 #: Bound once: a module attribute lookup per step shows at 10 kHz.
 _mj_step = mujoco.mj_step
+
+
+def _clip_ufunc() -> Callable[[FloatArray, FloatArray, FloatArray], FloatArray]:
+    """The clip ufunc itself: ``np.clip``'s Python-level dispatch costs 2 µs on a 7-vector,
+    four times the ufunc (NumPy 2 keeps it in ``numpy._core``, NumPy 1 in ``numpy.core``)."""
+    for module in ("numpy._core.umath", "numpy.core.umath"):
+        try:
+            return cast(
+                Callable[[FloatArray, FloatArray, FloatArray], FloatArray],
+                importlib.import_module(module).clip,
+            )
+        except (ImportError, AttributeError):  # pragma: no cover - other NumPy layouts
+            continue
+    return np.clip  # pragma: no cover
+
+
+_clip = _clip_ufunc()
 #: ``‖q̇‖²`` [rad²/s²] past which a simulation has blown up (any joint past the plausible speed).
 _MAX_SPEED_SQUARED = MAX_PLAUSIBLE_SPEED**2
 
@@ -190,31 +209,30 @@ class MujocoPlant:
             tau = as_vector("tau", tau, self._dof)
         # One dot product catches NaN and infinities (the exact check runs only then, so
         # huge-but-finite torques are clipped rather than refused).
-        elif not math.isfinite(np.dot(tau, tau)) and not np.isfinite(tau).all():
+        elif not math.isfinite(tau.dot(tau)) and not np.isfinite(tau).all():
             raise NonFiniteValue("tau", tau)
-        # np.minimum/maximum: np.clip is several times slower on short vectors.
-        tau = np.minimum(np.maximum(tau, self._torque_min), self.torque_max)
+        applied = _clip(tau, self._torque_min, self.torque_max)
         m, d, qvel = self._model, self._data, self._qvel
         warnings_before = self._bad_qacc.number
         interacting = self._wrench is not None or bool(self.environment)
         if self._explicit_friction is None and not interacting:
-            self._qfrc_applied[:] = tau
+            self._qfrc_applied[:] = applied
             _mj_step(m, d, substeps)
         else:
             for _ in range(substeps):
                 if self._explicit_friction is None:
-                    self._qfrc_applied[:] = tau
+                    self._qfrc_applied[:] = applied
                 else:
-                    self._qfrc_applied[:] = tau - self._explicit_friction.torque(qvel)
+                    self._qfrc_applied[:] = applied - self._explicit_friction.torque(qvel)
                 if interacting:
                     self._apply_tool_wrench(self._interaction_wrench())
                 mujoco.mj_step(m, d)
-        self._tau_applied = tau
+        self._tau_applied = applied
         if self._bad_qacc.number != warnings_before:
             # MuJoCo has already reset the data; report the state before the failed step.
             raise SimulationDiverged("MuJoCo bad qacc", d.time, self._q, self._v)
         # One dot product and one comparison catch NaN too (NaN < x is False).
-        if not np.dot(qvel, qvel) < _MAX_SPEED_SQUARED:
+        if not qvel.dot(qvel) < _MAX_SPEED_SQUARED:
             raise SimulationDiverged("non-finite or runaway velocity", d.time, d.qpos, qvel)
         return self._read()
 
@@ -256,7 +274,8 @@ class MujocoPlant:
     def tool_wrench(self) -> FloatArray:
         """True wrench [N, N·m] on the tool over the last step (contact plus any external
         wrench), world axes, linear first, torque about the tool origin (tests and metrics)."""
-        return self._tool_wrench.copy()
+        # Each step builds a new array (never written to afterwards): no copy needed.
+        return self._tool_wrench
 
     def _interaction_wrench(self) -> FloatArray:
         """Contact plus external wrench at the tool, from the current (not last step's) state."""

@@ -224,6 +224,7 @@ class TrajectoryLayer:
         self.trajectory = trajectory
         self.lead_s = float(lead_s)
         self.provides: Capability = trajectory.provides
+        self._sample = trajectory.sample
 
     @property
     def dof(self) -> int:
@@ -235,7 +236,7 @@ class TrajectoryLayer:
 
     def update(self, t: float, state: RobotState, upstream: Any) -> Any:
         """The reference at ``t + lead_s`` [s]; the state and upstream are not used."""
-        return self.trajectory.sample(t + self.lead_s)
+        return self._sample(t + self.lead_s)
 
 
 class ControllerLayer:
@@ -486,16 +487,13 @@ class EngineRun:
             for s, d in zip(scheduled, engine.divisors, strict=True)
         ]
         self._tick_recorder = TimingRecorder("tick", engine.base_rate_hz, ticks)
-        self._log = (
-            _Recorder(engine.plant.dof, ticks, engine.estimator is not None)
-            if (record_log)
-            else None
-        )
+        estimated = engine.estimator is not None
+        self._log = _Recorder(engine.plant.dof, ticks, estimated) if record_log else None
         count = len(scheduled)
         self._latest: list[Any] = [None] * count
         self._previous: list[Any] = [None] * count
         self._produced_at = [0.0] * count
-        self._ramps: list[_Ramp] = [_Ramp(None, None)] * count
+        self._ramps: list[_Ramp] = [_Ramp(None, None, 1)] * count
         self._last_release = [-1] * count
         plant, estimator = engine.plant, engine.estimator
         self.reading: SensorReading = plant.reset(q0, v0)
@@ -508,13 +506,14 @@ class EngineRun:
         for s in scheduled:
             s.layer.reset(self.state)
         self._pacer = Pacer(options.pacing, clock_ns=engine.clock_ns) if options else None
-        # Every layer due every tick, each holding its upstream, in simulated time: the lean
-        # loop (simulate's case, and a Gymnasium step).
-        self._lockstep = options is None and all(
+        # Every layer due every tick, each holding its upstream: the lean loop (simulate's
+        # case, a Gymnasium step, a single-rate real-time servo).
+        self._lockstep = all(
             d == 1 and s.handover is Handover.ZERO_ORDER_HOLD
             for s, d in zip(scheduled, engine.divisors, strict=True)
         )
         self._stamps: list[int] = []
+        self._stamped_ticks: list[int] = []  # in real time, which tick each row of stamps is
         self._wall_start = engine.clock_ns()
         period_ns = 1e9 / engine.base_rate_hz
         # The first deadline one period ahead, so that setting up does not make tick 0 late.
@@ -560,6 +559,8 @@ class EngineRun:
         period_ns = 1e9 / base
         layer_period_ns = [1e9 / r for r in rates]
         latest, previous, ramps = self._latest, self._previous, self._ramps
+        servo_update, servo_record = layers[-1], self._recorders[-1].record
+        servo_ns = round(layer_period_ns[-1])
         produced_at, last_release = self._produced_at, self._last_release
         recorders = self._recorders
         tick_recorder = self._tick_recorder
@@ -584,8 +585,7 @@ class EngineRun:
                     else estimator.update(reading)
                 )
             upstream: Any = None
-            output = None
-            for i in range(count):
+            for i in range(servo):  # the slower layers, each when it is due
                 release = k // divisors[i]
                 if release != last_release[i]:
                     last_release[i] = release
@@ -600,15 +600,16 @@ class EngineRun:
                     previous[i] = latest[i] if latest[i] is not None else output
                     latest[i] = output
                     produced_at[i] = t
-                    if i < servo and handovers[i + 1] is Handover.LINEAR:
-                        ramps[i] = _Ramp(previous[i], output)
+                    if handovers[i + 1] is Handover.LINEAR:
+                        ramps[i] = _Ramp(previous[i], output, divisors[i])
+                if handovers[i + 1] is Handover.ZERO_ORDER_HOLD:
+                    upstream = latest[i]
                 else:
-                    output = latest[i]
-                if i < servo:
-                    if handovers[i + 1] is Handover.ZERO_ORDER_HOLD:
-                        upstream = latest[i]
-                    else:
-                        upstream = ramps[i].at((t - produced_at[i]) * rates[i])
+                    upstream = ramps[i].at((t - produced_at[i]) * rates[i])
+            # The servo runs every base tick.
+            start = clock()
+            output = servo_update(t, state, upstream)
+            servo_record(start, clock(), tick_deadline if real_time else start + servo_ns)
             if not isinstance(output, TorqueCommand):
                 raise TypeError(
                     f"the servo layer returned {type(output).__name__}, not a TorqueCommand; "
@@ -645,10 +646,11 @@ class EngineRun:
         return reading
 
     def _advance_lockstep(self, end: int) -> SensorReading:
-        """The simulated-time loop when every layer runs every tick and holds its upstream
-        (simulate's case, and a Gymnasium step): the same order within a tick as
-        :meth:`advance`, with the timing taken as a flat list of clock readings (wake, each
-        layer's start and end, the tick's end) and summarised once, at :meth:`finish`."""
+        """The loop when every layer runs every tick and holds its upstream (simulate's case,
+        a Gymnasium step, a single-rate real-time servo): the same order within a tick, the
+        same pacing and overrun skipping as :meth:`advance`, with the timing taken as a flat
+        list of clock readings (wake, each layer's start and end, the tick's end) and
+        summarised once, at :meth:`finish`."""
         engine = self.engine
         plant, estimator, clock = engine.plant, engine.estimator, engine.clock_ns
         updates = [s.layer.update for s in engine.layers]
@@ -660,9 +662,16 @@ class EngineRun:
         log = self._log
         truth, tool_wrench = engine._truth, engine._tool_wrench
         reading, state = self.reading, self.state
+        pacer, t0 = self._pacer, self._t0
+        period_ns = 1e9 / base
+        stamped = self._stamped_ticks.append
         k = self.tick
         while k < end:
-            stamp(clock())
+            if pacer is None:
+                stamp(clock())
+            else:
+                stamp(pacer.wait_until(t0 + round(k * period_ns)))
+                stamped(k)
             t = k / base
             if k > 0:
                 state = (
@@ -696,8 +705,17 @@ class EngineRun:
                 break
             if log is not None:
                 log.applied(reading.tau_applied)
-            stamp(clock())
+            finish = clock()
+            stamp(finish)
             k += 1
+            if pacer is not None and finish > t0 + round(k * period_ns):
+                # Overrun: skip every tick whose deadline has passed instead of running them
+                # late; the drive holds the last torque over them.
+                held = k
+                while k < end and t0 + round(k * period_ns) < finish:
+                    k += 1
+                if k > held:
+                    reading = step(command.tau, substeps * (k - held))
         self.tick = k
         self.reading, self.state = reading, state
         return reading
@@ -711,11 +729,17 @@ class EngineRun:
         rows = len(self._stamps) // width
         stamps = np.array(self._stamps[: rows * width], dtype=np.int64).reshape(rows, width)
         self._stamps.clear()
+        period_ns = self._tick_recorder.period_ns
+        if self._stamped_ticks:  # real time: each tick is due by the start of the next
+            ticks = np.array(self._stamped_ticks[:rows], dtype=np.int64)
+            self._stamped_ticks.clear()
+            deadline = self._t0 + np.round((ticks + 1) * period_ns).astype(np.int64)
+        else:  # simulated time: "would keep up" means within one period of its start
+            deadline = stamps[:, 0] + round(period_ns)
         for i, recorder in enumerate(self._recorders):
             start, end = stamps[:, 1 + 2 * i], stamps[:, 2 + 2 * i]
-            recorder.extend(start, end, start + round(recorder.period_ns))
-        wake = stamps[:, 0]
-        self._tick_recorder.extend(wake, stamps[:, -1], wake + round(self._tick_recorder.period_ns))
+            recorder.extend(start, end, deadline if self._pacer else start + round(period_ns))
+        self._tick_recorder.extend(stamps[:, 0], stamps[:, -1], deadline)
 
     def _on_fault(self, message: str, t: float) -> None:
         self.fault = message
@@ -827,14 +851,20 @@ def _layer_name(layer: Any) -> str:
 class _Ramp:
     """Linear hand-over from an upstream layer's previous output ``a`` to its latest ``b``:
     ``at(s)`` is ``a + s (b − a)`` for ``s ∈ (0, 1)``, ``a`` before and ``b`` after (an upstream
-    that missed a release is held). The differences are taken once per upstream output, so a
-    servo tick between two of them pays only the scaling."""
+    that missed a release is held). The work is done once per upstream output: a joint
+    reference's ramp is tabulated at the ``ticks`` base ticks of one upstream period (``s =
+    j / ticks``), so a servo tick between two upstream outputs only picks a row."""
 
-    def __init__(self, a: Any, b: Any) -> None:
+    def __init__(self, a: Any, b: Any, ticks: int) -> None:
         self.a, self.b = a, b
         self._kind = "same" if a is b else _kind_of(a)
         if self._kind == "joint":
-            self._dq, self._dv, self._da = b.q - a.q, b.v - a.v, b.a - a.a
+            self._ticks = ticks
+            s = np.arange(ticks) / ticks
+            self._t = a.t + s * (b.t - a.t)
+            self._q = a.q + np.outer(s, b.q - a.q)
+            self._v = a.v + np.outer(s, b.v - a.v)
+            self._a = a.a + np.outer(s, b.a - a.a)
         elif self._kind == "task":
             # Position and orientation apart (a straight line and a slerp), as the Cartesian
             # trajectories are built, rather than along the SE(3) screw, which bends the path.
@@ -852,8 +882,14 @@ class _Ramp:
         if s >= 1.0 or kind == "same":
             return b
         if kind == "joint":
+            j = round(s * self._ticks)
+            if j < self._ticks and abs(j - s * self._ticks) < 1e-9 * self._ticks:  # tabulated
+                return JointReference(float(self._t[j]), self._q[j], self._v[j], self._a[j])
             return JointReference(
-                a.t + s * (b.t - a.t), a.q + s * self._dq, a.v + s * self._dv, a.a + s * self._da
+                a.t + s * (b.t - a.t),
+                a.q + s * (b.q - a.q),
+                a.v + s * (b.v - a.v),
+                a.a + s * (b.a - a.a),
             )
         if kind == "task":
             rotation = self._rotation_a @ pin.exp3(s * self._angle)

@@ -74,7 +74,7 @@ class ComputedTorqueController:
         a = self._kp * (ref.q - q)
         a += self._kd * (ref.v - v)
         a += ref.a
-        tau = self.model.inverse_dynamics(q, v, a)
+        tau = self.model.rnea(q, v, a)  # shapes checked at reset and by the engine
         if self.friction is not None:
             tau += self.friction.torque(ref.v if self._friction_on_reference else v)
         return TorqueCommand(tau)
