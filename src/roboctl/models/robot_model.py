@@ -187,9 +187,11 @@ class RobotModel:
         return np.array(pin.rnea(self._model, self._claim(), q, v, a))
 
     def rnea(self, q: FloatArray, v: FloatArray, a: FloatArray) -> FloatArray:
-        """:meth:`inverse_dynamics` without the argument checks, for a law's hot path: the
-        caller guarantees float vectors of the robot's length (a law checks its state at
-        ``reset``, and the engine checks every layer's joints before the first tick)."""
+        """Joint torques ``τ = M a + C v + g`` [N·m] from ``q`` [rad], ``v`` [rad/s] and
+        ``a`` [rad/s²]: :meth:`inverse_dynamics` without the argument checks, for a law's hot
+        path. The caller guarantees float vectors of the robot's length (a law checks its
+        state at ``reset``, and the engine checks every layer's joints before the first
+        tick)."""
         return np.array(pin.rnea(self._model, self._claim(), q, v, a))
 
     def forward_dynamics(self, q: ArrayLike, v: ArrayLike, tau: ArrayLike) -> FloatArray:
