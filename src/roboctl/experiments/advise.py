@@ -131,7 +131,13 @@ def applicable_setups(scenario: Scenario) -> tuple[list[tuple[str, Setup]], list
     setups: list[tuple[str, Setup]] = []
     skipped: list[Skipped] = []
     no_model = model_knowledge(scenario) is ModelKnowledge.NONE
+    task_run = isinstance(scenario.reference.task, TaskKind)
     for name, entry in CONTROLLERS.items():
+        if entry.task_space != task_run:
+            tracks = "a tool reference" if entry.task_space else "joints"
+            run = "a task-space" if task_run else "a joint-space"
+            skipped.append(Skipped(name, f"tracks {tracks}; this is {run} run"))
+            continue
         if entry.needs_artifact and not (name == scenario.law and scenario.controller.policy):
             skipped.append(Skipped(name, "needs a trained policy (--policy DIR)"))
             continue
