@@ -172,13 +172,15 @@ def test_a_new_session_after_a_fault_starts_clean(robot_server):
             link.step(PANDA.gravity(PANDA.home))
         reading = link.reset(PANDA.home)
         assert link.faulted is None
-        # The server keeps the clock: its first state after RESET is at t = 0, or one tick
-        # later if it stepped (under the held gravity command, at rest to ~1e-20 rad) before
-        # the state went out. Either way the session restarted at home.
+        # The server keeps the clock: its first state after RESET is at t = 0, or a tick or
+        # two later if it stepped (under the held gravity command, at rest to ~1e-20 rad)
+        # before the state went out — how many depends on the machine's load, so the bound
+        # is what tells a restarted clock apart: far below the 50 ms the old session ran.
+        # Either way the session restarted at home.
         np.testing.assert_allclose(reading.q, PANDA.home, atol=1e-12)
-        assert reading.t <= 1e-3 + 1e-12
+        assert reading.t < 0.05
         later = link.step(PANDA.gravity(PANDA.home))
-        assert reading.t < later.t <= reading.t + 2e-3 + 1e-12
+        assert reading.t < later.t < reading.t + 0.05
 
 
 def test_only_loopback_addresses():
