@@ -11,7 +11,7 @@ The ten-line tour::
     controller = PDGravityController(model, PDGains.critically_damped(model))
     reference = QuinticTrajectory(model.home, model.home + 0.2, duration=2.0)
     log = simulate(plant, controller, reference, duration=3.0)
-    print(summarize(log))
+    print(summarize(log, model).to_dict())
 """
 
 from roboctl.controllers import Capability, Controller, PDGains, PDGravityController

@@ -258,14 +258,9 @@ def _policy(context: BuildContext) -> BuiltController:
         )
     from roboctl.learning.policy_controller import PolicyController  # needs the rl extra
 
-    controller = PolicyController.load(context.policy, model=context.model)
-    period = controller.control_period
-    if abs(period - context.control_period) > 1e-12:
-        raise ValueError(
-            f"the policy was trained at a control period of {period:g} s; set the run's "
-            f"control period to it (--control-period {period:g})"
-        )
-    return BuiltController(controller, None)
+    # Trained at one control period: a PeriodBound law, checked against its rate when the
+    # setup is built (the CLI reads the period from the policy's folder).
+    return BuiltController(PolicyController.load(context.policy, model=context.model), None)
 
 
 def _hybrid(context: BuildContext) -> BuiltController:

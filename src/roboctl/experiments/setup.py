@@ -55,18 +55,13 @@ from roboctl.plants.plant import SimulatedPlant
 from roboctl.plants.rigid_body_plant import RigidBodyIntegrator, RigidBodyPlant
 from roboctl.plants.sensors import JointSensors
 from roboctl.runtime.executor import (
-    ControllerLayer,
     ExecutorResult,
-    Handover,
-    LayerRole,
     MultiRateExecutor,
-    ScheduledLayer,
-    TrajectoryLayer,
 )
 from roboctl.runtime.pacing import RealTimeOptions
 from roboctl.runtime.run_log import RunLog
 from roboctl.runtime.safety import SafetyController
-from roboctl.runtime.simulate import initial_position
+from roboctl.runtime.simulate import control_loop, initial_position
 from roboctl.runtime.trials import run_trials
 from roboctl.trajectories.cartesian.cartesian_trajectory import CartesianTrajectory
 from roboctl.trajectories.cartesian.circle import CircleTrajectory
@@ -178,29 +173,16 @@ class Setup:
                 "a learning update needs a LearnedFeedforwardController (its feed-forward "
                 f"table is what is learned), got {type(self.controller).__name__}"
             )
-        engine = self._engine()
+        engine = control_loop(
+            self.plant,
+            self.controller,
+            self.trajectory,
+            control_period=self.control_period,
+            estimator=self.estimator,
+            motion_rate_hz=self.motion_rate_hz,
+        )
         engine.ticks(self.duration)  # a whole number of control periods, checked now
         object.__setattr__(self, "engine", engine)
-
-    def _engine(self) -> MultiRateExecutor:
-        servo = 1.0 / self.control_period
-        motion = servo if self.motion_rate_hz is None else float(self.motion_rate_hz)
-        if motion == servo:
-            reference = ScheduledLayer(LayerRole.MOTION, TrajectoryLayer(self.trajectory), servo)
-            handover = Handover.ZERO_ORDER_HOLD
-        else:
-            # Sampled one motion period ahead, so the linear hand-over has no lag.
-            layer = TrajectoryLayer(self.trajectory, lead_s=1.0 / motion)
-            reference = ScheduledLayer(LayerRole.MOTION, layer, motion)
-            handover = Handover.LINEAR
-        return MultiRateExecutor(
-            self.plant,
-            [
-                reference,
-                ScheduledLayer(LayerRole.SERVO, ControllerLayer(self.controller), servo, handover),
-            ],
-            estimator=self.estimator,
-        )
 
     @property
     def start(self) -> FloatArray:

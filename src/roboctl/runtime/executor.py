@@ -611,36 +611,27 @@ class EngineRun:
             output = servo_update(t, state, upstream)
             servo_record(start, clock(), tick_deadline if real_time else start + servo_ns)
             if not isinstance(output, TorqueCommand):
-                raise TypeError(
-                    f"the servo layer returned {type(output).__name__}, not a TorqueCommand; "
-                    "the servo layer must produce the torque sent to the plant"
-                )
+                raise _not_a_torque(output)
             command = output
             if log is not None:
                 log.record(t, reading, state, upstream, command, truth, tool_wrench)
             try:
                 reading = step(command.tau, substeps)
             except CommunicationFault as e:
-                self._on_fault(str(e), reading.t)
-                k += 1
                 tick_recorder.record(wake, clock(), tick_deadline)
-                if log is not None:
-                    log.applied(np.full(plant.dof, np.nan))
+                self._end_on_fault(e, reading)
+                k += 1
                 break
             if log is not None:
                 log.applied(reading.tau_applied)
             finish = clock()
             tick_recorder.record(wake, finish, tick_deadline)
-            next_k = k + 1
+            k += 1
             if real_time and finish > tick_deadline:
-                # Overrun: skip every tick whose deadline has passed instead of running them
-                # late; the drive holds the last torque over them.
-                while next_k < end and t0 + round(next_k * period_ns) < finish:
-                    next_k += 1
-                held = next_k - k - 1
-                if held:
-                    reading = step(command.tau, substeps * held)
-            k = next_k
+                held = k
+                k = _next_due(k, end, t0, period_ns, finish)
+                if k > held:  # the drive holds the last torque over the skipped ticks
+                    reading = step(command.tau, substeps * (k - held))
         self.tick = k
         self.reading, self.state = reading, state
         return reading
@@ -687,21 +678,16 @@ class EngineRun:
             stamp(clock())
             command = servo(t, state, upstream)
             stamp(clock())
-            if type(command) is not TorqueCommand and not isinstance(command, TorqueCommand):
-                raise TypeError(
-                    f"the servo layer returned {type(command).__name__}, not a TorqueCommand; "
-                    "the servo layer must produce the torque sent to the plant"
-                )
+            if not isinstance(command, TorqueCommand):
+                raise _not_a_torque(command)
             if log is not None:
                 log.record(t, reading, state, upstream, command, truth, tool_wrench)
             try:
                 reading = step(command.tau, substeps)
             except CommunicationFault as e:
                 stamp(clock())
+                self._end_on_fault(e, reading)
                 k += 1
-                if log is not None:
-                    log.applied(np.full(plant.dof, np.nan))
-                self._on_fault(str(e), reading.t)
                 break
             if log is not None:
                 log.applied(reading.tau_applied)
@@ -709,12 +695,9 @@ class EngineRun:
             stamp(finish)
             k += 1
             if pacer is not None and finish > t0 + round(k * period_ns):
-                # Overrun: skip every tick whose deadline has passed instead of running them
-                # late; the drive holds the last torque over them.
                 held = k
-                while k < end and t0 + round(k * period_ns) < finish:
-                    k += 1
-                if k > held:
+                k = _next_due(k, end, t0, period_ns, finish)
+                if k > held:  # the drive holds the last torque over the skipped ticks
                     reading = step(command.tau, substeps * (k - held))
         self.tick = k
         self.reading, self.state = reading, state
@@ -741,7 +724,12 @@ class EngineRun:
             recorder.extend(start, end, deadline if self._pacer else start + round(period_ns))
         self._tick_recorder.extend(stamps[:, 0], stamps[:, -1], deadline)
 
-    def _on_fault(self, message: str, t: float) -> None:
+    def _end_on_fault(self, fault: CommunicationFault, reading: SensorReading) -> None:
+        """The robot is lost: close the tick's log row (nothing was applied), trip the
+        servo's safety layer if it has one, and end the run."""
+        if self._log is not None:
+            self._log.applied(np.full(self.engine.plant.dof, np.nan))
+        message, t = str(fault), reading.t
         self.fault = message
         logger.warning("communication fault, run ended: %s", message)
         from roboctl.runtime.safety import SafetyController  # the runtime's own wrapper
@@ -805,6 +793,21 @@ class EngineRun:
         """Wall-clock start [ns] of each executed base tick, on the engine's clock."""
         self._summarise_lockstep()
         return self._tick_recorder.start_ns.astype(float)
+
+
+def _not_a_torque(output: object) -> TypeError:
+    return TypeError(
+        f"the servo layer returned {type(output).__name__}, not a TorqueCommand; the servo "
+        "layer must produce the torque sent to the plant"
+    )
+
+
+def _next_due(k: int, end: int, t0: int, period_ns: float, now: int) -> int:
+    """After an overrun, the first tick from ``k`` whose deadline has not passed at ``now``
+    [ns]: the engine skips the others rather than running them late."""
+    while k < end and t0 + round(k * period_ns) < now:
+        k += 1
+    return k
 
 
 def _divisor(scheduled: ScheduledLayer, base: float) -> int:

@@ -13,6 +13,7 @@ from roboctl.estimators.estimator import Estimator
 from roboctl.plants.plant import Plant
 from roboctl.runtime.executor import (
     ControllerLayer,
+    Handover,
     LayerRole,
     MultiRateExecutor,
     ScheduledLayer,
@@ -30,23 +31,39 @@ def control_loop(
     *,
     control_period: float = 1e-3,
     estimator: Estimator | None = None,
+    motion_rate_hz: float | None = None,
 ) -> MultiRateExecutor:
     """The engine wired for one controller following one reference at ``control_period`` [s].
 
     Construction checks everything that can be checked before running (see
     :class:`~roboctl.runtime.executor.MultiRateExecutor`).
+
+    Args:
+        plant: The robot.
+        controller: The servo layer's law.
+        trajectory: The joint or task reference, sampled by the motion layer.
+        control_period: Servo period [s].
+        estimator: Between the sensors and the layers; ``None`` passes the readings through.
+        motion_rate_hz: Rate of the motion layer [Hz]; ``None`` samples the reference every
+            servo tick (held). A slower rate samples it one motion period ahead and hands it
+            over by linear interpolation, so the servo sees no lag.
     """
     if not control_period > 0:
         raise ValueError(
             f"control_period must be a positive number of seconds, got {control_period}"
         )
-    rate = 1.0 / control_period
+    servo = 1.0 / control_period
+    motion = servo if motion_rate_hz is None else float(motion_rate_hz)
+    if motion == servo:
+        reference = ScheduledLayer(LayerRole.MOTION, TrajectoryLayer(trajectory), servo)
+        handover = Handover.ZERO_ORDER_HOLD
+    else:
+        layer = TrajectoryLayer(trajectory, lead_s=1.0 / motion)
+        reference = ScheduledLayer(LayerRole.MOTION, layer, motion)
+        handover = Handover.LINEAR
     return MultiRateExecutor(
         plant,
-        [
-            ScheduledLayer(LayerRole.MOTION, TrajectoryLayer(trajectory), rate),
-            ScheduledLayer(LayerRole.SERVO, ControllerLayer(controller), rate),
-        ],
+        [reference, ScheduledLayer(LayerRole.SERVO, ControllerLayer(controller), servo, handover)],
         estimator=estimator,
     )
 
