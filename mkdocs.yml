@@ -93,6 +93,7 @@ nav:
       - Architecture: concepts/architecture.md
       - A control tick: concepts/control-tick.md
       - Models and plants: concepts/models-and-plants.md
+      - Your own robot: concepts/robot-files.md
       - Model error and sensor realism: concepts/model-error.md
       - Rates and the real-time loop: concepts/real-time.md
       - Safety: concepts/safety.md

@@ -31,7 +31,7 @@ from roboctl.experiments.scenario import (
     load_scenario,
     run_scenario,
 )
-from roboctl.models.builtin import BUILTIN_ROBOTS, load_robot
+from roboctl.models.builtin import BUILTIN_ROBOTS
 from roboctl.runtime.pacing import PacingStrategy
 from roboctl.runtime.run_log import RunLog
 
@@ -52,8 +52,22 @@ def _parser() -> argparse.ArgumentParser:
     )
     commands = parser.add_subparsers(dest="command", required=True, metavar="COMMAND")
 
-    robots = commands.add_parser("robots", help="list the built-in robots")
+    robots = commands.add_parser(
+        "robots", help="list the built-in robots, or inspect one robot (a name or a file)"
+    )
     robots.add_argument("--json", action="store_true", help="print JSON instead of a table")
+    robots.add_argument(
+        "--inspect", metavar="ROBOT", help="joints, limits, tool, masses, friction and the "
+        "model-plant agreement of a built-in robot or an MJCF/URDF file",
+    )  # fmt: skip
+    robots.add_argument("--package-path", action="append", default=[], metavar="DIR",
+                        help="directory searched for package:// URIs (repeatable)")  # fmt: skip
+    robots.add_argument("--lock", action="append", default=[], metavar="JOINT=VALUE",
+                        help="hold a joint at a position (repeatable)")  # fmt: skip
+    robots.add_argument("--tool-frame", help="task frame (default: the tool, else the last link)")
+    robots.add_argument(
+        "--mjcf", metavar="PATH", help="also write the plant's MuJoCo model as an MJCF file"
+    )
 
     run = commands.add_parser(
         "run",
@@ -158,6 +172,12 @@ def _add_scenario_flags(run: argparse.ArgumentParser) -> None:
         )
 
     flag("robot", "built-in name or MJCF/URDF path")
+    flag("package_path", "directory searched for package:// URIs (repeatable)",
+         action="append", metavar="DIR")  # fmt: skip
+    flag("lock", "hold a joint at a position, e.g. --lock finger_joint=0.0 (repeatable)",
+         action="append", metavar="JOINT=VALUE")  # fmt: skip
+    flag("tool_frame", "task frame of the robot (default: its tool, else its last link)")
+    flag("collision", "collision shapes of a URDF's plant", choices=["none", "meshes"])
     flag("controller", f"one of: {', '.join(CONTROLLERS)} (default: pd_gravity, or "
          "cartesian_impedance with --task)")  # fmt: skip
     flag("duration", "simulated time [s]", type=float)
@@ -187,6 +207,8 @@ def _add_scenario_flags(run: argparse.ArgumentParser) -> None:
     flag("trials", "learning trials for --controller ilc (default 5)", type=int)
     flag("policy", "trained policy folder for --controller policy (roboctl train --out)",
          metavar="DIR")  # fmt: skip
+    flag("task_axes", "task coordinates of a task-space law (auto: position only below six "
+         "joints)", choices=["auto", "full", "position"])  # fmt: skip
 
 
 def _overrides(args: argparse.Namespace) -> dict[str, Any]:
@@ -202,6 +224,8 @@ def _overrides(args: argparse.Namespace) -> dict[str, Any]:
             for item in value:
                 gain, number = _assignment(item, "--gain", numeric=True)
                 overrides[f"{path}.{gain}"] = number
+        elif name == "lock":
+            overrides[path] = dict(_assignment(item, "--lock", numeric=True) for item in value)
         else:
             overrides[path] = value
     entry = CONTROLLERS.get(args.controller or "")
@@ -236,7 +260,10 @@ def _assignment(item: str, option: str, *, numeric: bool) -> tuple[str, Any]:
     except tomllib.TOMLDecodeError:
         value = text  # a bare word: a string such as a controller name
     if numeric and (isinstance(value, bool) or not isinstance(value, int | float)):
-        raise ValueError(f"{option} {item!r} is not NAME=VALUE with a number, e.g. --gain kp=400")
+        example = "kp=400" if option == "--gain" else "finger_joint=0.0"
+        raise ValueError(
+            f"{option} {item!r} is not NAME=VALUE with a number, e.g. {option} {example}"
+        )
     return name.strip(), value
 
 
@@ -254,6 +281,61 @@ def _robots(as_json: bool, console: Console) -> None:
     for row in rows:
         table.add_row(escape(str(row["name"])), str(row["dof"]), escape(str(row["source"])))
     console.print(table)
+
+
+def _inspect(args: argparse.Namespace, console: Console) -> None:
+    from roboctl.experiments.inspect_robot import inspect_robot
+    from roboctl.models.builtin import robot_description
+
+    locked = dict(_assignment(item, "--lock", numeric=True) for item in args.lock)
+    description = robot_description(
+        args.inspect,
+        package_paths=args.package_path,
+        locked_joints=locked,
+        tool_frame=args.tool_frame,
+    )
+    facts = inspect_robot(description)
+    if args.mjcf:
+        from roboctl.plants.mujoco_model import mujoco_spec
+
+        spec = mujoco_spec(description)
+        spec.compile()  # to_xml writes a compiled spec
+        Path(args.mjcf).write_text(spec.to_xml())
+        facts["mjcf"] = str(args.mjcf)
+    if args.json:
+        print(json.dumps(facts))
+        return
+    console.print(f"[bold]{escape(facts['name'])}[/bold]: {facts['dof']} joints, "
+                  f"{facts['total_mass_kg']:.3g} kg, from {escape(facts['source'])}")  # fmt: skip
+    table = Table()
+    for column in ("joint", "kind", "min", "max", "v max", "τ max", "armature", "damping",
+                   "friction"):  # fmt: skip
+        table.add_column(column)
+
+    def limit(value: float | None) -> str:
+        return "—" if value is None else f"{value:.4g}"
+
+    for joint in facts["joints"]:
+        table.add_row(
+            escape(joint["name"]), joint["kind"], limit(joint["position_min"]),
+            limit(joint["position_max"]), limit(joint["velocity_max"]),
+            limit(joint["torque_max"]), f"{joint['armature']:.3g}", f"{joint['damping']:.3g}",
+            f"{joint['friction']:.3g}",
+        )  # fmt: skip
+    console.print(table)
+    if facts["locked"]:
+        held = ", ".join(f"{name} = {value:g}" for name, value in facts["locked"].items())
+        console.print(f"locked: {escape(held)}")
+    how = "given" if args.tool_frame else "default; choose another with --tool-frame"
+    console.print(f"tool frame: {escape(facts['tool_frame'])} ({how})")
+    links = ", ".join(f"{link['name']} {link['mass_kg']:.3g} kg" for link in facts["links"])
+    console.print(f"links: {escape(links)}")
+    agreement = facts["agreement"]
+    mark = "agree" if agreement["ok"] else "[red]DISAGREE[/red]"
+    console.print(f"model vs MuJoCo plant: {mark}: {escape(agreement['summary'])}")
+    for warning in facts["warnings"]:
+        console.print(f"[yellow]warning[/yellow]: {escape(warning)}")
+    console.print(f"loaded in {facts['load_time_ms']:.0f} ms")
 
 
 def _report(metrics: Mapping[str, Any], title: str, as_json: bool, console: Console) -> None:
@@ -316,7 +398,7 @@ def _write_report(out: str, scenario: Scenario, runs: dict[str, RunLog], title: 
     """Report of ``runs`` (all on ``scenario``'s setup) in ``out``; returns the page's path."""
     from roboctl.experiments.report import write_report
 
-    return str(write_report(out, runs, load_robot(scenario.robot), title=title))
+    return str(write_report(out, runs, scenario.robot.description().build_model(), title=title))
 
 
 def _compare(args: argparse.Namespace, console: Console) -> None:
@@ -419,7 +501,11 @@ def _run(args: argparse.Namespace, console: Console) -> None:
         if isinstance(s.reference.task, TaskKind)
         else (s.reference.trajectory.value)
     )
-    title = f"{s.law} on {s.robot} ({s.plant.kind.value} plant, {what})"
+    title = f"{s.law} on {s.robot.name} ({s.plant.kind.value} plant, {what})"
+    if isinstance(s.reference.task, TaskKind):
+        # The task frame of a robot file is the file's tool or its last link: say which.
+        how = "" if s.robot.tool_frame else ", the default"
+        title += f"; tool frame {s.robot.description().tool_frame}{how}"
     if args.out:
         out = Path(args.out)
         out.mkdir(parents=True, exist_ok=True)
@@ -442,7 +528,9 @@ def main(argv: Sequence[str] | None = None) -> int:
     args = _parser().parse_args(argv)
     console = Console()
     try:
-        if args.command == "robots":
+        if args.command == "robots" and args.inspect is not None:
+            _inspect(args, console)
+        elif args.command == "robots":
             _robots(args.json, console)
         elif args.command == "run":
             _run(args, console)

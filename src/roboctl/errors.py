@@ -41,6 +41,11 @@ class RobotDescriptionError(RoboctlError, ValueError):
     """A robot description file that is missing, unreadable or malformed."""
 
 
+class RobotFileWarning(UserWarning):
+    """A robot file loads, but not exactly as written: a collision mesh dropped, or model and
+    plant disagreeing on some link (the message names the link and the cause)."""
+
+
 class DimensionMismatch(RoboctlError, ValueError):
     """An array whose shape does not match the robot (e.g. a 6-vector for a 7-DOF arm).
 

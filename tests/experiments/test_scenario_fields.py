@@ -26,6 +26,7 @@ import pytest
 from roboctl.experiments.advise import applicable_setups, select_rules
 from roboctl.experiments.scenario import Scenario, ScenarioError
 from roboctl.experiments.setup import build_setup
+from roboctl.models.builtin import BUILTIN_ROBOTS, PANDA_DH
 from roboctl.runtime.run_log import _SERIES, RunLog
 
 
@@ -44,10 +45,22 @@ PRESS = {"duration": 0.6, "reference.task": "press"}  # long enough to touch the
 NOISY = {"sensors.encoder_noise_rad": 1e-4}
 
 C, A, R = Does.CHANGES, Does.ADVICE, Does.REFUSED
+UR5_FILE = str(BUILTIN_ROBOTS["ur5"].path)
+#: The Panda's home with the first joint turned by 0.2 rad.
+PANDA_HOME = [0.2, -np.pi / 4, 0.0, -3 * np.pi / 4, 0.0, np.pi / 2, np.pi / 4]
 
 #: field -> [(base, value, what it must do), ...]: at least one joint and one task row each.
 TABLE: dict[str, list[tuple[dict[str, Any], Any, Does]]] = {
-    "robot": [(JOINT, "iiwa14", C), (LINE, "iiwa14", C)],
+    "robot.name": [(JOINT, "iiwa14", C), (LINE, "iiwa14", C)],
+    # The file form of a built-in robot reads its limits from the file, not the datasheet.
+    "robot.file": [(JOINT, UR5_FILE, C), (LINE, UR5_FILE, C)],
+    "robot.package_paths": [(JOINT, ["/opt/ros"], R), (LINE, ["/opt/ros"], R)],
+    "robot.locked_joints": [(JOINT, {"joint7": 0.0}, R), (LINE, {"joint7": 0.0}, R)],
+    "robot.tool_frame": [(JOINT, "link7", R), (LINE, "link7", C)],
+    "robot.tool_offset": [(JOINT, [0.0, 0.0, 0.05], R), (LINE, [0.0, 0.0, 0.05], C)],
+    "robot.home": [(JOINT, PANDA_HOME, C), (LINE, PANDA_HOME, C)],
+    "robot.dh": [(JOINT, PANDA_DH.to_dict(), C), (LINE, PANDA_DH.to_dict(), C)],
+    "robot.collision": [(JOINT, "meshes", R), (LINE, "meshes", R)],
     "duration": [(JOINT, 1.2, C), (LINE, 0.2, C)],
     "seed": [({**JOINT, **NOISY}, 7, C), ({**LINE, **NOISY}, 7, C)],
     "plant.kind": [(JOINT, "rigid", C), (LINE, "rigid", C), (PRESS, "rigid", R)],
@@ -84,6 +97,7 @@ TABLE: dict[str, list[tuple[dict[str, Any], Any, Does]]] = {
         (LINE, 2, R),
     ],
     "controller.policy": [(JOINT, "runs/somewhere", R), (LINE, "runs/somewhere", R)],
+    "controller.task_axes": [(JOINT, "position", R), (LINE, "position", C)],
     "facts.model": [({**JOINT, "plant.payload_kg": 1.0}, "known", A), (LINE, "none", A)],
     "facts.disturbances": [(JOINT, True, A), (PRESS, True, A)],
 }

@@ -11,7 +11,6 @@ from roboctl.experiments.compare import Comparison, compare
 from roboctl.experiments.metrics import Metrics, summarize
 from roboctl.experiments.registry import CONTROLLERS
 from roboctl.experiments.scenario import Scenario
-from roboctl.models.builtin import load_robot
 from roboctl.runtime.run_log import RunLog
 
 #: The demo's joint-space motion: the default quintic on the realistic plant with noisy
@@ -63,7 +62,7 @@ def run_demo(out_dir: str | Path = "roboctl-demo") -> DemoResult:
         "free space": compare(free, free_laws),
         "contact": compare(base.with_overrides(PRESS_SETUP), press_laws),
     }
-    model = load_robot(base.robot)
+    model = base.robot.description().build_model()
     runs: dict[str, RunLog] = {}
     metrics: dict[str, Metrics] = {}
     group_reports = {}

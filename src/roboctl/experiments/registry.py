@@ -50,6 +50,7 @@ from roboctl.controllers.task_space.operational_space import (
     OperationalSpaceController,
     OperationalSpaceGains,
 )
+from roboctl.controllers.task_space.task_axes import TaskAxes, check_task_axes, default_task_axes
 from roboctl.errors import InvalidGains, UnknownName
 from roboctl.models.friction import JointFriction
 from roboctl.models.robot_model import RobotModel
@@ -73,6 +74,9 @@ class BuildContext(NamedTuple):
         gains: Gain overrides by field name (a scalar applies to every joint).
         friction: The robot's published friction law, for laws that compensate it.
         policy: Path of a trained policy (``roboctl train --out``) for the ``policy`` law.
+        task_axes: The task coordinates of a task-space law (full pose or position only);
+            ``None`` picks :func:`default_task_axes` for the model (position only on arms
+            with fewer than six joints). Joint-space laws ignore it.
     """
 
     model: RobotModel
@@ -80,6 +84,14 @@ class BuildContext(NamedTuple):
     gains: Mapping[str, GainValue] = {}
     friction: JointFriction | None = None
     policy: str = ""
+    task_axes: TaskAxes | None = None
+
+    @property
+    def axes(self) -> TaskAxes:
+        """The task axes a task-space entry builds its law with (``task_axes`` resolved)."""
+        if self.task_axes is None:
+            return default_task_axes(self.model.dof)
+        return check_task_axes(self.task_axes)
 
 
 class BuiltController(NamedTuple):
@@ -208,13 +220,16 @@ def _ilc(context: BuildContext) -> BuiltController:
 
 
 def _cartesian_impedance(context: BuildContext) -> BuiltController:
-    gains = with_overrides(CartesianImpedanceGains.defaults(context.model), context.gains)
-    return BuiltController(CartesianImpedanceController(context.model, gains), gains)
+    axes = context.axes
+    gains = with_overrides(
+        CartesianImpedanceGains.defaults(context.model, axes=axes), context.gains
+    )
+    return BuiltController(CartesianImpedanceController(context.model, gains, axes=axes), gains)
 
 
 def _impedance(context: BuildContext) -> BuiltController:
     gains = with_overrides(ImpedanceGains.defaults(context.model), context.gains)
-    return BuiltController(ImpedanceController(context.model, gains), gains)
+    return BuiltController(ImpedanceController(context.model, gains, axes=context.axes), gains)
 
 
 def _joint_impedance(context: BuildContext) -> BuiltController:
@@ -223,23 +238,29 @@ def _joint_impedance(context: BuildContext) -> BuiltController:
 
 
 def _admittance(context: BuildContext) -> BuiltController:
-    # A stiff inner Cartesian impedance tracks the compliant reference the shaper produces.
+    # A stiff inner Cartesian impedance tracks the compliant reference the shaper produces;
+    # both on the same task axes.
+    axes = context.axes
     inner = CartesianImpedanceController(
         context.model,
         CartesianImpedanceGains.critically_damped(
-            context.model, translational_stiffness=2e4, rotational_stiffness=1e3
+            context.model, translational_stiffness=2e4, rotational_stiffness=1e3, axes=axes
         ),
         coriolis=CoriolisCompensation.CORIOLIS,
+        axes=axes,
     )
     gains = with_overrides(AdmittanceGains.defaults(context.model), context.gains)
-    return BuiltController(AdmittanceController(inner, gains, context.control_period), gains)
+    controller = AdmittanceController(inner, gains, context.control_period, axes=axes)
+    return BuiltController(controller, gains)
 
 
 def _osc(context: BuildContext) -> BuiltController:
     # ω = 20 rad/s on every task axis, but ω·dt ≤ 0.05 for slow control loops.
     omega = min(20.0, 0.05 / context.control_period)
     gains = with_overrides(OperationalSpaceGains.from_natural_frequency(omega), context.gains)
-    return BuiltController(OperationalSpaceController(context.model, gains), gains)
+    return BuiltController(
+        OperationalSpaceController(context.model, gains, axes=context.axes), gains
+    )
 
 
 def _mpc(context: BuildContext) -> BuiltController:
@@ -267,7 +288,7 @@ def _hybrid(context: BuildContext) -> BuiltController:
     # The target force and the surface normal come with the task reference, tick by tick.
     gains = with_overrides(HybridGains.defaults(context.model), context.gains)
     controller = HybridForcePositionController(
-        context.model, gains, control_period=context.control_period
+        context.model, gains, control_period=context.control_period, axes=context.axes
     )
     return BuiltController(controller, gains)
 
@@ -343,6 +364,7 @@ def build_controller(
     gains: Mapping[str, GainValue] | None = None,
     friction: JointFriction | None = None,
     policy: str = "",
+    task_axes: TaskAxes | None = None,
 ) -> BuiltController:
     """The controller called ``name`` for ``model``, default gains unless overridden.
 
@@ -353,13 +375,17 @@ def build_controller(
         gains: Gain overrides by field name.
         friction: Friction law available for compensation.
         policy: Path of a trained policy for the ``policy`` law.
+        task_axes: Task coordinates of a task-space law; ``None``: position only on arms
+            with fewer than six joints, the full pose otherwise (:func:`default_task_axes`).
 
     Raises:
         UnknownName: For an unknown controller or gain name.
         InvalidGains: For a gain value the law rejects (a value of the wrong kind, too).
     """
     entry = controller_entry(name)
-    context = BuildContext(model, control_period, dict(gains or {}), friction, policy)
+    if task_axes is not None:
+        check_task_axes(task_axes)  # before the build: its TypeError is no gain problem
+    context = BuildContext(model, control_period, dict(gains or {}), friction, policy, task_axes)
     try:
         return entry.build(context)
     except TypeError as e:

@@ -36,6 +36,9 @@ from roboctl.errors import RoboctlError
 from roboctl.plants.sensors import JointSensors
 from roboctl.runtime.run_log import RunLog
 
+if typing.TYPE_CHECKING:
+    from roboctl.models.description import RobotDescription
+
 if sys.version_info >= (3, 11):
     import tomllib
 else:  # pragma: no cover - Python 3.10
@@ -88,6 +91,15 @@ class TaskKind(enum.Enum):
     PRESS = "press"
 
 
+class TaskAxesKind(enum.Enum):
+    """Which task coordinates a task-space law controls (see
+    :class:`roboctl.controllers.task_space.TaskAxes`)."""
+
+    AUTO = "auto"
+    FULL = "full"
+    POSITION = "position"
+
+
 class ScenarioError(RoboctlError, ValueError):
     """A scenario that cannot be run; one line per problem, each naming its field path.
 
@@ -98,6 +110,136 @@ class ScenarioError(RoboctlError, ValueError):
     def __init__(self, problems: list[str]) -> None:
         self.problems = tuple(problems)
         super().__init__("\n".join(problems))
+
+
+class CollisionKind(enum.Enum):
+    """Collision geometry of a plant generated from a URDF (see
+    :class:`roboctl.plants.mujoco_model.CollisionGeometry`)."""
+
+    NONE = "none"
+    MESHES = "meshes"
+
+
+@dataclass(frozen=True, kw_only=True)
+class RobotSettings:
+    """The robot: a built-in one, a robot file, or a DH table, and how to load it.
+
+    In a scenario file either ``robot = "panda"`` (a built-in name or a file path) or a
+    ``[robot]`` table::
+
+        [robot]
+        file = "ur5_robot.urdf"
+        package_paths = ["/opt/ros/humble/share"]
+        locked_joints = { finger_joint = 0.0 }
+        tool_frame = "tool0"
+        home = [0.0, -1.57, 1.57, -1.57, -1.57, 0.0]
+
+    Attributes:
+        name: A built-in robot (``roboctl robots``), or the name of a file's or table's robot;
+            a path here is read as ``file`` (the short form ``robot = "arm.urdf"``).
+        file: MJCF (``.xml``) or URDF (``.urdf``) file; relative paths are relative to the
+            scenario file.
+        package_paths: Directories searched first for ``package://`` URIs.
+        locked_joints: Joints held at a position [rad or m] and left to no law (grippers).
+        tool_frame: The task frame (default: the file's tool, else its last link).
+        tool_offset: Tool centre point [m] in the tool frame's axes (x, y, z); empty for none.
+        home: Home posture [rad], one value per driven joint; empty for the default.
+        dh: A DH table (see :meth:`roboctl.models.dh.DHTable.from_dict`) instead of a file.
+        collision: Collision geometry of a URDF's plant: none, or its ``<collision>`` shapes.
+    """
+
+    name: str = "panda"
+    file: str = ""
+    package_paths: list[str] = field(default_factory=list)
+    locked_joints: dict[str, float] = field(default_factory=dict)
+    tool_frame: str = ""
+    tool_offset: list[float] = field(default_factory=list)
+    home: list[float] = field(default_factory=list)
+    dh: dict[str, Any] = field(default_factory=dict)
+    collision: CollisionKind = CollisionKind.NONE
+
+    @classmethod
+    def named(cls, text: str) -> RobotSettings:
+        """The short form: a built-in name, or a file path."""
+        if _looks_like_path(text):
+            return cls(name=Path(text).stem, file=text)
+        return cls(name=text)
+
+    @property
+    def short_form(self) -> str | None:
+        """``robot = "…"`` when nothing but a name or a file is set, else ``None``."""
+        plain = dataclasses.replace(self, name=RobotSettings().name, file="")
+        if plain != RobotSettings():
+            return None
+        return self.file or self.name
+
+    def problems(self, path: str) -> list[str]:
+        """Shape problems (what needs the file is checked when the setup is built)."""
+        problems = []
+        if self.file and self.dh:
+            problems.append(f"{path}dh: a robot is a file or a DH table, not both; remove one")
+        if self.tool_offset and len(self.tool_offset) != 3:
+            problems.append(
+                f"{path}tool_offset: expected three numbers [m] (x, y, z), got {self.tool_offset}"
+            )
+        urdf = self.file.lower().endswith(".urdf") and not self.dh
+        if self.package_paths and not (urdf and self.collision is CollisionKind.MESHES):
+            problems.append(
+                f"{path}package_paths: only a URDF's collision meshes (collision = 'meshes') "
+                "are looked up in packages; remove it"
+            )
+        if self.collision is not CollisionKind.NONE and not urdf:
+            problems.append(
+                f"{path}collision: only a plant generated from a URDF takes its collision "
+                "shapes (MJCF files keep their own geoms); remove it"
+            )
+        if self.locked_joints and not (self.file or self.dh):
+            problems.append(
+                f"{path}locked_joints: the built-in robots drive every joint; lock joints of "
+                "a robot file (robot.file)"
+            )
+        if self.dh:
+            from roboctl.models.dh import DHTable, DHTableError
+
+            try:
+                DHTable.from_dict(self.dh, f"{path}dh")
+            except DHTableError as e:
+                problems += list(e.problems)
+        elif not self.file and self.name not in _builtin_names():
+            from roboctl.errors import UnknownName
+
+            unknown = UnknownName("robot", self.name, _builtin_names())
+            problems.append(f"{path}name: {unknown}; or give a robot file or a DH table")
+        return problems
+
+    def description(self) -> RobotDescription:
+        """The robot description these settings name.
+
+        Raises:
+            RobotDescriptionError: For a file or table that cannot be loaded as asked.
+        """
+        from roboctl.models.builtin import robot_description
+
+        return robot_description(
+            self.file or self.name,
+            name=self.name,
+            dh=self.dh or None,
+            package_paths=self.package_paths,
+            locked_joints=self.locked_joints,
+            tool_frame=self.tool_frame or None,
+            tool_offset=self.tool_offset or None,
+            home=self.home or None,
+        )
+
+
+def _looks_like_path(text: str) -> bool:
+    return any(c in text for c in "/\\") or text.lower().endswith((".xml", ".urdf"))
+
+
+def _builtin_names() -> list[str]:
+    from roboctl.models.builtin import BUILTIN_ROBOTS
+
+    return list(BUILTIN_ROBOTS)
 
 
 @dataclass(frozen=True, kw_only=True)
@@ -238,6 +380,8 @@ class ControllerSettings:
             joint) or a list with one value per joint.
         trials: Repetitions for a law that learns over trials (``ilc``); 1 otherwise.
         policy: Folder of a trained policy (``policy`` only; ``roboctl train --out``).
+        task_axes: Task coordinates of a task-space law: the full pose, the tool position
+            only, or ``auto`` (position only on arms with fewer than six joints).
     """
 
     name: str = ""
@@ -245,6 +389,7 @@ class ControllerSettings:
     gains: dict[str, float | list[float] | list[list[float]]] = field(default_factory=dict)
     trials: int = 1
     policy: str = ""
+    task_axes: TaskAxesKind = field(default_factory=lambda: TaskAxesKind.AUTO)
 
     def problems(self, path: str) -> list[str]:
         """Name and range problems of these settings."""
@@ -297,7 +442,7 @@ class Scenario:
     """A complete, validated description of one run (see the module docstring).
 
     Attributes:
-        robot: Built-in robot name or MJCF/URDF path.
+        robot: The robot (a built-in name, a file or a DH table; see RobotSettings).
         duration: Simulated time [s].
         seed: Seed of every random draw in the run (sensor noise).
         plant: The simulated robot and its model error.
@@ -309,7 +454,7 @@ class Scenario:
         facts: What is known about the setup (used by ``roboctl advise`` only).
     """
 
-    robot: str = "panda"
+    robot: RobotSettings = field(default_factory=RobotSettings)
     duration: float = 5.0
     seed: int = 0
     plant: PlantSettings = field(default_factory=PlantSettings)
@@ -397,6 +542,18 @@ class Scenario:
             problems.append(
                 "plant.kind: the rigid-body plant has no contact; the press task needs 'mujoco'"
             )
+        if task is None and self.controller.task_axes is not defaults.controller.task_axes:
+            problems.append(
+                "controller.task_axes: a joint run has no task coordinates; remove it or set "
+                "reference.task"
+            )
+        if task is None:
+            for name in ("tool_frame", "tool_offset"):
+                if getattr(self.robot, name):
+                    problems.append(
+                        f"robot.{name}: a joint run has no tool task; remove it or set "
+                        "reference.task"
+                    )
         if (task is None or rigid) and self.sensors.ft_noise_n != defaults.sensors.ft_noise_n:
             where = "joint runs" if task is None else "the rigid-body plant"
             problems.append(
@@ -423,6 +580,9 @@ class Scenario:
     def to_dict(self) -> dict[str, Any]:
         """Plain nested dict (enums as their values), the inverse of :meth:`from_dict`."""
         plain: dict[str, Any] = _plain(self)
+        short = self.robot.short_form
+        if short is not None:
+            plain["robot"] = short
         return plain
 
     def to_toml(self) -> str:
@@ -454,6 +614,8 @@ class Scenario:
                 ):
                     problems.append(_unknown(".".join(keys[: i + 1]), key, _keys(schema), "key"))
                     break
+                if key == "robot" and isinstance(node.get(key), str):
+                    node[key] = _plain(RobotSettings.named(node[key]))  # short form → table
                 node = node.setdefault(key, {})
                 schema = sub
             else:
@@ -466,6 +628,10 @@ class Scenario:
 #: ``roboctl run`` flags and the scenario field each one sets.
 CLI_FIELDS: dict[str, str] = {
     "robot": "robot",
+    "package_path": "robot.package_paths",
+    "lock": "robot.locked_joints",
+    "tool_frame": "robot.tool_frame",
+    "collision": "robot.collision",
     "duration": "duration",
     "seed": "seed",
     "plant": "plant.kind",
@@ -487,6 +653,7 @@ CLI_FIELDS: dict[str, str] = {
     "gain": "controller.gains",
     "trials": "controller.trials",
     "policy": "controller.policy",
+    "task_axes": "controller.task_axes",
 }
 
 
@@ -525,7 +692,30 @@ def load_scenario(path: str | Path) -> Scenario:
         data = tomllib.loads(path.read_text())
     except tomllib.TOMLDecodeError as e:
         raise ScenarioError([f"{path}: not valid TOML: {e}"]) from e
-    return Scenario.from_dict(data)
+    return Scenario.from_dict(_robot_paths_from(path.parent, data))
+
+
+def _robot_paths_from(folder: Path, data: dict[str, Any]) -> dict[str, Any]:
+    """``data`` with the robot's relative file and package paths taken from ``folder`` (the
+    scenario file's), where they exist there."""
+
+    def located(text: Any) -> Any:
+        if not isinstance(text, str) or not text or Path(text).is_absolute():
+            return text
+        candidate = folder / text
+        return str(candidate) if candidate.exists() else text
+
+    robot = data.get("robot")
+    if isinstance(robot, str) and _looks_like_path(robot):
+        return {**data, "robot": located(robot)}
+    if isinstance(robot, dict):
+        robot = dict(robot)
+        if "file" in robot:
+            robot["file"] = located(robot["file"])
+        if isinstance(robot.get("package_paths"), list):
+            robot["package_paths"] = [located(p) for p in robot["package_paths"]]
+        return {**data, "robot": robot}
+    return data
 
 
 def run_scenario(scenario: Scenario, *, log_path: str | Path | None = None) -> ScenarioResult:
@@ -551,7 +741,7 @@ def run_scenario(scenario: Scenario, *, log_path: str | Path | None = None) -> S
 # ----------------------------------------------------------------------------- internals
 
 _SECTIONS = (
-    "plant", "sensors", "environment", "reference", "estimator", "controller", "facts",
+    "robot", "plant", "sensors", "environment", "reference", "estimator", "controller", "facts",
 )  # fmt: skip
 
 
@@ -599,6 +789,8 @@ _INVALID = object()
 
 def _convert(hint: Any, raw: Any, path: str, problems: list[str]) -> Any:
     """Check ``raw`` against the field type ``hint``; return the converted value."""
+    if hint is RobotSettings and isinstance(raw, str):
+        return RobotSettings.named(raw)
     if isinstance(hint, type) and dataclasses.is_dataclass(hint):
         built = _build(hint, raw, f"{path}.", problems)
         return _INVALID if built is None else built
@@ -622,6 +814,24 @@ def _convert(hint: Any, raw: Any, path: str, problems: list[str]) -> Any:
             suggestion = f"; did you mean {close[0]!r}?" if close else ""
             problems.append(f"{path}: expected one of {values}, got {raw!r}{suggestion}")
             return _INVALID
+    if typing.get_origin(hint) is list:
+        item = typing.get_args(hint)[0]
+        what = {float: "numbers", str: "strings"}[item]
+        valid = _is_number if item is float else _is_string
+        if not isinstance(raw, list) or not all(valid(v) for v in raw):
+            problems.append(f"{path}: expected a list of {what}, got {raw!r}")
+            return _INVALID
+        return [item(v) for v in raw]
+    if typing.get_args(hint) == (str, Any):  # a table read by its own loader (a DH table)
+        if not isinstance(raw, Mapping):
+            problems.append(f"{path}: expected a table, got {raw!r}")
+            return _INVALID
+        return dict(raw)
+    if typing.get_args(hint) == (str, float):
+        if not isinstance(raw, Mapping) or not all(_is_number(v) for v in raw.values()):
+            problems.append(f"{path}: expected a table of name = number, got {raw!r}")
+            return _INVALID
+        return {str(k): float(v) for k, v in raw.items()}
     if typing.get_origin(hint) is dict:
         if not isinstance(raw, Mapping):
             problems.append(f"{path}: expected a table of name = number, got {raw!r}")
@@ -670,6 +880,10 @@ def _is_number(value: Any) -> bool:
     return isinstance(value, int | float) and not isinstance(value, bool) and math.isfinite(value)
 
 
+def _is_string(value: Any) -> bool:
+    return isinstance(value, str)
+
+
 def _is_matrix(value: Any) -> bool:
     return (
         isinstance(value, list)
@@ -716,8 +930,13 @@ def _toml(data: Mapping[str, Any]) -> str:
         for sub, table in values.items():
             if isinstance(table, dict):
                 lines += ["", f"[{section}.{sub}]"]
-                lines += [f"{k} = {_toml_value(v)}" for k, v in table.items()]
+                lines += [f"{_toml_key(k)} = {_toml_value(v)}" for k, v in table.items()]
     return "\n".join(lines) + "\n"
+
+
+def _toml_key(key: str) -> str:
+    bare = key.replace("_", "").replace("-", "").isalnum() and key.isascii()
+    return key if bare else _toml_value(key)
 
 
 def _toml_value(value: Any) -> str:
@@ -727,6 +946,10 @@ def _toml_value(value: Any) -> str:
         return repr(value)
     if isinstance(value, list):
         return "[" + ", ".join(_toml_value(v) for v in value) + "]"
+    if isinstance(value, Mapping):
+        return (
+            "{ " + ", ".join(f"{_toml_key(k)} = {_toml_value(v)}" for k, v in value.items()) + " }"
+        )
     if isinstance(value, str):
         escaped = value.replace("\\", "\\\\").replace('"', '\\"')
         return f'"{escaped}"'

@@ -27,6 +27,7 @@ import pinocchio as pin
 from roboctl.controllers.controller import Controller
 from roboctl.controllers.joint.ilc import LearnedFeedforwardController
 from roboctl.controllers.joint.ilc_update import IterativeLearningUpdate
+from roboctl.controllers.task_space.task_axes import TaskAxes
 from roboctl.errors import CapabilityMissing, InvalidGains, RoboctlError, UnknownName
 from roboctl.estimators.estimator import Estimator
 from roboctl.estimators.finite_difference import (
@@ -40,16 +41,18 @@ from roboctl.experiments.scenario import (
     PlantKind,
     Scenario,
     ScenarioError,
+    TaskAxesKind,
     TaskKind,
     VelocityEstimatorKind,
 )
-from roboctl.models.builtin import robot_description
 from roboctl.models.description import RobotDescription
 from roboctl.models.friction import JointFriction
 from roboctl.models.robot_model import Payload, RobotModel
+from roboctl.plants.agreement import agreement
 from roboctl.plants.contact import ContactSurface, table
 from roboctl.plants.delayed_plant import DelayedPlant, DelayStart
 from roboctl.plants.force_sensor import ForceTorqueSensor
+from roboctl.plants.mujoco_model import CollisionGeometry
 from roboctl.plants.mujoco_plant import MujocoPlant
 from roboctl.plants.plant import SimulatedPlant
 from roboctl.plants.rigid_body_plant import RigidBodyIntegrator, RigidBodyPlant
@@ -259,7 +262,7 @@ def build_setup(
     if problems:
         raise ScenarioError(problems)
     try:
-        description = robot_description(s.robot)
+        description = s.robot.description()
         model = description.build_model()
     except (RoboctlError, OSError) as e:
         raise ScenarioError([f"robot: {_first_line(e)}"]) from e
@@ -304,6 +307,7 @@ def build_setup(
             delay_ticks=s.plant.actuation_delay_ticks,
             environment=environment,
             force_sensor=force_sensor,
+            collision=CollisionGeometry(s.robot.collision.value),
         )
     except (RoboctlError, ValueError) as e:
         raise ScenarioError([f"plant: {_first_line(e)}"]) from e
@@ -317,6 +321,7 @@ def build_setup(
             # plant); task-space laws run without compensation (their registry defaults).
             friction=description.friction if task is None and s.plant.friction else None,
             policy=s.controller.policy,
+            task_axes=_task_axes(s.controller.task_axes),
         )
     except InvalidGains as e:
         raise ScenarioError([f"controller.gains.{e.field}: {_first_line(e)}"]) from e
@@ -353,6 +358,11 @@ def build_setup(
         raise ScenarioError([f"controller.control_period: {_first_line(e)}"]) from e
 
 
+def _task_axes(kind: TaskAxesKind) -> TaskAxes | None:
+    """The law's task coordinates; ``None`` lets the registry choose by the arm's joints."""
+    return None if kind is TaskAxesKind.AUTO else TaskAxes(kind.value)
+
+
 def _first_line(error: BaseException) -> str:
     lines = str(error).strip().splitlines()
     return lines[0] if lines else type(error).__name__
@@ -381,6 +391,7 @@ def build_plant(
     environment: Sequence[ContactSurface] = (),
     force_sensor: ForceTorqueSensor | None = None,
     integrator: RigidBodyIntegrator = RigidBodyIntegrator.RK4,
+    collision: CollisionGeometry = CollisionGeometry.NONE,
 ) -> SimulatedPlant:
     """The one plant builder: the robot as it really is, relative to the controller's model.
 
@@ -398,6 +409,10 @@ def build_plant(
         environment: Surfaces the tool can touch (MuJoCo only).
         force_sensor: A wrist F/T sensor (MuJoCo only).
         integrator: Integration scheme of the rigid-body plant.
+        collision: Collision geometry of a MuJoCo plant generated from a URDF.
+
+    Model and plant are checked to agree (``M`` and bias forces, before any perturbation);
+    a disagreement is a :class:`~roboctl.errors.RobotFileWarning` naming the link and cause.
 
     Raises:
         ValueError: For a non-positive mass scale, a negative payload, or contact or force
@@ -410,8 +425,10 @@ def build_plant(
     payload = Payload(mass=payload_kg) if payload_kg > 0 else None
     plant: SimulatedPlant
     if kind is PlantKind.MUJOCO:
+        agreement(description)
         plant = MujocoPlant(
             description,
+            collision=collision,
             timestep=timestep,
             friction=friction,
             sensors=sensors,

@@ -2,7 +2,7 @@
 
 from roboctl.models.builtin import BUILTIN_ROBOTS, load_robot, robot_description
 from roboctl.models.description import RobotDescription
-from roboctl.models.dh import DHConvention, DHFlange, DHLink, DHTable
+from roboctl.models.dh import DHConvention, DHFlange, DHLink, DHTable, DHTableError
 from roboctl.models.friction import JointFriction, SigmoidFriction, ViscousCoulombFriction
 from roboctl.models.limits import JointLimits
 from roboctl.models.robot_model import DynamicsTerms, OperationalSpaceTerms, Payload, RobotModel
@@ -13,6 +13,7 @@ __all__ = [
     "DHFlange",
     "DHLink",
     "DHTable",
+    "DHTableError",
     "DynamicsTerms",
     "JointFriction",
     "JointLimits",

@@ -5,12 +5,14 @@ Sources are cited in each description file and in ``shared/data/robots.md``.
 
 from __future__ import annotations
 
+from collections.abc import Mapping, Sequence
 from importlib import resources
 from pathlib import Path
+from typing import Any
 
 import numpy as np
 
-from roboctl.errors import UnknownName
+from roboctl.errors import RobotDescriptionError, UnknownName
 from roboctl.models.description import RobotDescription
 from roboctl.models.dh import DHConvention, DHFlange, DHLink, DHTable
 from roboctl.models.friction import SigmoidFriction
@@ -143,6 +145,43 @@ UR5_DH = DHTable(
     ),
 )
 
+# PUMA 560: Armstrong, Khatib & Burdick, "The explicit dynamic model and inertial parameters
+# of the PUMA 560 arm", ICRA 1986, as tabulated in Corke's Robotics Toolbox (mdl_puma560.m;
+# Puma560.py in the Python toolbox). Standard DH; CoM r in link frame i [m]; principal inertia
+# about the CoM in frame-i axes [kg·m²]; armature Jm·G² [kg·m²] from motor inertia Jm and gear
+# ratio G. Link 1 is massless with an inertia about its joint axis only (y1 = z0), as
+# published: M(q) stays positive definite. The toolbox's joint limits (qlim, deg) are
+# [-160, 160], [-45, 225], [-225, 45], [-110, 170], [-100, 100], [-266, 266].
+# As published, links 1 and 3 break the triangle inequality (0 + 0 < 0.35; 0.066 + 0.0125 <
+# 0.086), which MuJoCo will not take as is. Moving c·(1 - a aᵀ) across a joint of axis a,
+# from parent to child, leaves M(q) and the bias forces unchanged; link 1 → diag(0.175, 0.35,
+# 0.175) and 0.004·diag(1, 1, 0) from link 2 to link 3 as 0.004·diag(1, 0, 1) (z2 = -y3) give
+# an exactly equivalent, physically consistent table (tests/models/test_dh.py checks it).
+_PUMA560_JM = (200e-6, 200e-6, 200e-6, 33e-6, 33e-6, 33e-6)
+_PUMA560_G = (-62.6111, 107.815, -53.7063, 76.0364, 71.923, 76.686)
+_PUMA560_ROWS = [
+    # a, α, d, mass, CoM in DH frame i, diagonal inertia about CoM in frame-i axes
+    (0.0, np.pi / 2, 0.0, 0.0, [0.0, 0.0, 0.0], [0.0, 0.35, 0.0]),
+    (0.4318, 0.0, 0.0, 17.4, [-0.3638, 0.006, 0.2275], [0.13, 0.524, 0.539]),
+    (0.0203, -np.pi / 2, 0.15005, 4.8, [-0.0203, -0.0141, 0.070], [0.066, 0.086, 0.0125]),
+    (0.0, np.pi / 2, 0.4318, 0.82, [0.0, 0.019, 0.0], [1.8e-3, 1.3e-3, 1.8e-3]),
+    (0.0, -np.pi / 2, 0.0, 0.34, [0.0, 0.0, 0.0], [0.3e-3, 0.4e-3, 0.3e-3]),
+    (0.0, 0.0, 0.0, 0.09, [0.0, 0.0, 0.032], [0.15e-3, 0.15e-3, 0.04e-3]),
+]  # fmt: skip
+
+PUMA560_DH = DHTable(
+    convention=DHConvention.STANDARD,
+    links=tuple(
+        DHLink(
+            a=a, alpha=alpha, d=d, mass=m, com=np.array(c), inertia=np.diag(i),
+            armature=jm * g**2,
+        )
+        for (a, alpha, d, m, c, i), jm, g in zip(
+            _PUMA560_ROWS, _PUMA560_JM, _PUMA560_G, strict=True
+        )
+    ),
+)  # fmt: skip
+
 BUILTIN_ROBOTS: dict[str, RobotDescription] = {
     "planar2": RobotDescription(
         name="planar2",
@@ -176,19 +215,72 @@ BUILTIN_ROBOTS: dict[str, RobotDescription] = {
 }
 
 
-def robot_description(name_or_path: str | Path) -> RobotDescription:
-    """The description of a built-in robot by name, or of an MJCF/URDF file by path.
+def robot_description(
+    name_or_path: str | Path,
+    *,
+    name: str | None = None,
+    dh: Mapping[str, Any] | DHTable | None = None,
+    package_paths: Sequence[str | Path] = (),
+    locked_joints: Mapping[str, float] | None = None,
+    tool_frame: str | None = None,
+    tool_offset: Sequence[float] | None = None,
+    home: Sequence[float] | None = None,
+) -> RobotDescription:
+    """The description of a built-in robot by name, of an MJCF/URDF file by path, or of a DH
+    table, loaded as asked.
+
+    Args:
+        name_or_path: A built-in name (``roboctl robots``) or a file path (ignored with
+            ``dh``).
+        name: The robot's name (default: the built-in name or the file's stem).
+        dh: A DH table (or its scenario form, see :meth:`DHTable.from_dict`).
+        package_paths: Directories searched first for ``package://`` URIs.
+        locked_joints: Joints to hold at a position [rad or m].
+        tool_frame: The task frame.
+        tool_offset: Tool centre point [m] in the tool frame.
+        home: Home posture [rad].
 
     Raises:
         UnknownName: For a name that is neither built in nor a path to a file.
-        RobotDescriptionError: For a missing or malformed file.
+        RobotDescriptionError: For a file or table that cannot be loaded as asked.
     """
+    if dh is not None:
+        table = dh if isinstance(dh, DHTable) else DHTable.from_dict(dh, "robot.dh")
+        return RobotDescription.from_dh(
+            table, name=name or "dh_robot", tool_offset=tool_offset, home=home
+        )
     text = str(name_or_path)
+    options = bool(package_paths or locked_joints or tool_frame or tool_offset or home)
     if text in BUILTIN_ROBOTS:
-        return BUILTIN_ROBOTS[text]
+        builtin = BUILTIN_ROBOTS[text]
+        if not options:
+            return builtin
+        if locked_joints:
+            raise RobotDescriptionError(
+                f"robot {text!r} is built in with its published limits for every joint; lock "
+                "joints of a robot file instead (robot.file)"
+            )
+        return RobotDescription.from_file(
+            builtin.path or text,
+            name=builtin.name,
+            tool_frame=tool_frame,
+            tool_offset=tool_offset,
+            home=home if home is not None else builtin.home,
+            limits=builtin.limits,
+            friction=builtin.friction,
+            source=builtin.source,
+        )
     looks_like_path = isinstance(name_or_path, Path) or any(c in text for c in "/\\.")
     if looks_like_path:
-        return RobotDescription.from_file(text)
+        return RobotDescription.from_file(
+            text,
+            name=name if name and name != Path(text).stem else None,
+            package_paths=package_paths,
+            locked_joints=locked_joints,
+            tool_frame=tool_frame,
+            tool_offset=tool_offset,
+            home=home,
+        )
     raise UnknownName("robot", text, BUILTIN_ROBOTS)
 
 
@@ -197,6 +289,6 @@ def load_robot(name_or_path: str | Path, *, with_friction: bool = False) -> Robo
 
     Args:
         name_or_path: ``planar2``, ``panda``, ``ur5``, ``iiwa14``, or a file path.
-        with_friction: Attach the robot's published friction law to the model.
+        with_friction: Attach the robot's friction law to the model.
     """
     return robot_description(name_or_path).build_model(with_friction=with_friction)

@@ -3,7 +3,7 @@
 from __future__ import annotations
 
 from collections.abc import Sequence
-from typing import NamedTuple
+from typing import TYPE_CHECKING, NamedTuple
 
 import numpy as np
 import pinocchio as pin
@@ -13,6 +13,9 @@ from roboctl.errors import DimensionMismatch, UnknownName
 from roboctl.models.friction import JointFriction
 from roboctl.models.limits import JointLimits
 from roboctl.types import FloatArray
+
+if TYPE_CHECKING:  # the controllers package imports this module: no import at run time
+    from roboctl.controllers.task_space.task_axes import TaskAxes
 
 _WORLD_ALIGNED = pin.ReferenceFrame.LOCAL_WORLD_ALIGNED
 _LOCAL = pin.ReferenceFrame.LOCAL
@@ -36,15 +39,17 @@ class Payload(NamedTuple):
 class OperationalSpaceTerms(NamedTuple):
     """Khatib's operational-space dynamics ``Λ ẍ + μ + p = F`` of one frame.
 
-    The task coordinates are the frame's 6-D velocity, world-aligned, linear part first.
+    The task coordinates are the selected rows (``k`` of them: 6 for the full task, 3 for
+    position only, see :class:`~roboctl.controllers.task_space.task_axes.TaskAxes`) of the
+    frame's 6-D velocity, world-aligned, linear part first.
 
     Attributes:
-        Lambda: Task-space inertia ``Λ = (J M⁻¹ Jᵀ)⁻¹`` [kg, kg·m, kg·m²], (6, 6), damped near
+        Lambda: Task-space inertia ``Λ = (J M⁻¹ Jᵀ)⁻¹`` [kg, kg·m, kg·m²], (k, k), damped near
             singularities.
-        mu: Coriolis and centrifugal task force ``μ = J̄ᵀ C q̇ − Λ J̇ q̇`` [N, N·m], (6,).
-        p: Gravity task force ``p = J̄ᵀ g`` [N, N·m], (6,).
-        J: World-aligned frame Jacobian, (6, n).
-        J_bar: Dynamically consistent generalised inverse ``J̄ = M⁻¹ Jᵀ Λ``, (n, 6).
+        mu: Coriolis and centrifugal task force ``μ = J̄ᵀ C q̇ − Λ J̇ q̇`` [N, N·m], (k,).
+        p: Gravity task force ``p = J̄ᵀ g`` [N, N·m], (k,).
+        J: The selected rows of the world-aligned frame Jacobian, (k, n).
+        J_bar: Dynamically consistent generalised inverse ``J̄ = M⁻¹ Jᵀ Λ``, (n, k).
         damping: Damping ``λ²`` used in the inverse; 0 away from singularities.
     """
 
@@ -73,6 +78,9 @@ class RobotModel:
         tool_frame: Name of the default task frame.
         home: A comfortable configuration [rad]; the midpoint of the limits when omitted.
         source: Where the parameters come from.
+        continuous: Per joint, whether it is continuous (an unbounded revolute joint whose
+            angle is not wrapped: ``q`` and ``q + 2π`` are different states of the cables, the
+            same pose); all ``False`` when omitted.
     """
 
     def __init__(
@@ -85,11 +93,13 @@ class RobotModel:
         tool_frame: str = "tool",
         home: ArrayLike | None = None,
         source: str = "",
+        continuous: Sequence[bool] | None = None,
     ) -> None:
         if model.nq != model.nv:
             raise ValueError(
                 f"robot {name!r} has nq={model.nq} != nv={model.nv}; roboctl models fixed-base "
-                "arms with revolute or prismatic joints (no free-flyer, no continuous joints)"
+                "arms with one-degree-of-freedom joints (load files with RobotDescription, "
+                "which turns continuous joints into unbounded revolute ones)"
             )
         self._model = model
         self._data = model.createData()
@@ -112,6 +122,10 @@ class RobotModel:
             home = np.zeros(self.dof)
             home[bounded] = 0.5 * (lo[bounded] + hi[bounded])
         self.home = as_vector("home", home, self.dof)
+        flags = (False,) * self.dof if continuous is None else tuple(map(bool, continuous))
+        if len(flags) != self.dof:
+            raise DimensionMismatch("continuous", (self.dof,), (len(flags),))
+        self.continuous: tuple[bool, ...] = flags
 
     # ----------------------------------------------------------------- identity and frames
 
@@ -298,6 +312,7 @@ class RobotModel:
             tool_frame=self.tool_frame,
             home=self.home,
             source=self.source,
+            continuous=self.continuous,
         )
 
     # ---------------------------------------------------------------------------- internals
@@ -340,7 +355,7 @@ class DynamicsTerms:
         self._poses: dict[int, pin.SE3] = {}
         self._jacobians: dict[int, FloatArray] = {}
         self._bias: dict[int, FloatArray] = {}
-        self._osc: dict[tuple[int, float, float], OperationalSpaceTerms] = {}
+        self._osc: dict[tuple[int, float, float, int], OperationalSpaceTerms] = {}
 
     def _compute(self) -> pin.Data:
         data = self._robot._claim(self)
@@ -411,28 +426,37 @@ class DynamicsTerms:
         *,
         singular_threshold: float = 1e-2,
         max_damping: float = 1e-2,
+        axes: TaskAxes | None = None,
     ) -> OperationalSpaceTerms:
-        """Operational-space terms of ``frame`` (default: the tool).
+        """Operational-space terms of ``frame`` (default: the tool) for the task coordinates
+        ``axes`` selects (default: all six).
 
-        ``Λ⁻¹ = J M⁻¹ Jᵀ`` is inverted exactly while its smallest eigenvalue stays above
-        ``singular_threshold``; below it, Chiaverini's variable damping (:func:`damped_inverse`)
-        grows smoothly, so ``Λ`` stays bounded at a singularity.
+        ``Λ⁻¹ = J_s M⁻¹ J_sᵀ``, with ``J_s`` the selected rows of the world-aligned Jacobian,
+        is inverted exactly while its smallest eigenvalue stays above ``singular_threshold``;
+        below it, Chiaverini's variable damping (:func:`damped_inverse`) grows smoothly, so
+        ``Λ`` stays bounded at a singularity. A position-only task (``TaskAxes.POSITION``) has
+        a regular 3×3 ``Λ⁻¹`` on arms with fewer than six joints, whose 6×6 one is singular.
 
         Args:
             frame: Task frame name.
             singular_threshold: Eigenvalue of ``Λ⁻¹`` [1/kg] below which damping starts.
             max_damping: Damping ``λ²`` [1/kg²] reached at an exact singularity.
+            axes: The task coordinates; ``None`` (default) is the full 6-D task.
         """
         fid = self._robot._frame(frame)
-        key = (fid, singular_threshold, max_damping)
+        count = 6 if axes is None else axes.count
+        key = (fid, singular_threshold, max_damping, count)
         if key not in self._osc:
             J = self.frame_jacobian_world(frame)
+            bias = self.frame_bias_acceleration_world(frame)
+            if axes is not None and count < 6:  # the selected rows: views of the cached arrays
+                J, bias = J[axes.rows], bias[axes.rows]
             Minv_JT = self.solve_mass(J.T)
             inv, eigvecs, damping = damped_inverse(J @ Minv_JT, singular_threshold, max_damping)
             Lambda = (eigvecs * inv) @ eigvecs.T
             J_bar = Minv_JT @ Lambda
             coriolis = self.h - self.g
-            mu = J_bar.T @ coriolis - Lambda @ self.frame_bias_acceleration_world(frame)
+            mu = J_bar.T @ coriolis - Lambda @ bias
             p = J_bar.T @ self.g
             self._osc[key] = OperationalSpaceTerms(Lambda, mu, p, J, J_bar, damping)
         return self._osc[key]
@@ -489,8 +513,9 @@ def _limits_from_pinocchio(model: pin.Model) -> JointLimits:
     inf = np.full(n, np.inf)
 
     def positive_or_inf(values: FloatArray) -> FloatArray:
+        # Parsers write "none" as 0 or as the largest float; both mean unlimited.
         values = np.asarray(values, dtype=float)
-        return np.where(values > 0, values, np.inf)
+        return np.where((values > 0) & (values < 1e10), values, np.inf)
 
     lo = np.asarray(model.lowerPositionLimit, dtype=float)
     hi = np.asarray(model.upperPositionLimit, dtype=float)

@@ -20,6 +20,7 @@ from roboctl.models.friction import JointFriction, ViscousCoulombFriction
 from roboctl.models.robot_model import Payload
 from roboctl.plants.contact import ContactSurface
 from roboctl.plants.force_sensor import ForceTorqueSensor
+from roboctl.plants.mujoco_model import CollisionGeometry, mujoco_model
 from roboctl.plants.plant import MAX_PLAUSIBLE_SPEED
 from roboctl.plants.sensors import JointSensors
 from roboctl.types import FloatArray, RobotState, SensorReading
@@ -80,6 +81,8 @@ class MujocoPlant:
         environment: Surfaces the tool can touch (see ``roboctl.plants.contact``).
         tool_radius: Radius [m] of the spherical tool tip that touches them.
         force_sensor: A wrist F/T sensor; readings then carry the tool wrench.
+        collision: Collision geometry of a plant generated from a URDF (MJCF files keep
+            their own geoms).
     """
 
     def __init__(
@@ -96,16 +99,13 @@ class MujocoPlant:
         environment: Sequence[ContactSurface] = (),
         tool_radius: float = 0.0,
         force_sensor: ForceTorqueSensor | None = None,
+        collision: CollisionGeometry = CollisionGeometry.NONE,
     ) -> None:
         if not (np.isfinite(timestep) and timestep > 0):
             raise ValueError(f"timestep must be a positive number of seconds, got {timestep}")
-        self._model = _load_mujoco(description)
+        self._model = mujoco_model(description, collision)
         m = self._model
-        if m.nq != m.nv or m.nv == 0:
-            raise RobotDescriptionError(
-                f"{description.name!r}: MuJoCo sees nq={m.nq}, nv={m.nv}; roboctl plants are "
-                "fixed-base arms with hinge or slide joints"
-            )
+        _check_joints(description, m)
         m.opt.timestep = timestep
         _scale_masses(m, mass_scale)
         if payload is not None:
@@ -131,6 +131,10 @@ class MujocoPlant:
         self._torque_min: FloatArray = -self.torque_max
         self._shape = (self._dof,)
         self._explicit_friction: JointFriction | None = None
+        # The file's joint damping and friction are the description's friction law: the plant
+        # simulates exactly the law it is given (none: frictionless joints).
+        m.dof_damping[:] = 0.0
+        m.dof_frictionloss[:] = 0.0
         if friction is not None:
             if friction.dof != self._dof:
                 raise ValueError(
@@ -349,15 +353,23 @@ class MujocoPlant:
         return f"MujocoPlant({self.name!r}, dof={self._dof}, timestep={self.timestep})"
 
 
-def _load_mujoco(description: RobotDescription) -> mujoco.MjModel:
-    # Parse with Pinocchio first: it gives the same one-line errors for both engines.
-    description.pinocchio_model()
-    try:
-        return mujoco.MjModel.from_xml_path(str(description.path))
-    except ValueError as e:
+def _check_joints(description: RobotDescription, m: mujoco.MjModel) -> None:
+    """The plant's joints are the model's, in the same order (names are compared)."""
+    model = description.pinocchio_model()
+    plant_joints = [mujoco.mj_id2name(m, mujoco.mjtObj.mjOBJ_JOINT, j) for j in range(m.njnt)]
+    one_dof = (int(mujoco.mjtJoint.mjJNT_HINGE), int(mujoco.mjtJoint.mjJNT_SLIDE))
+    free = [name for j, name in enumerate(plant_joints) if int(m.jnt_type[j]) not in one_dof]
+    if free:
         raise RobotDescriptionError(
-            f"MuJoCo cannot load {str(description.path)!r}: {str(e).strip().splitlines()[0]}"
-        ) from e
+            f"{description.source or description.name!r}: joint {free[0]!r} is a free or ball "
+            "joint; roboctl plants are fixed-base arms with hinge or slide joints"
+        )
+    model_joints = list(model.names[1:])
+    if plant_joints != model_joints:
+        raise RobotDescriptionError(
+            f"{description.source or description.name!r}: MuJoCo's joints {plant_joints} differ "
+            f"from the model's {model_joints}; name every joint in the file"
+        )
 
 
 def _scale_masses(m: mujoco.MjModel, scale: float) -> None:

@@ -14,6 +14,8 @@ from roboctl.types import FloatArray
 
 #: Wall torque [N·m] at the hard limit for joints whose torque is unlimited.
 _FALLBACK_WALL_TORQUE = 100.0
+#: Width [rad] of the repulsive band inside each position limit where the file gives none.
+_DEFAULT_MARGIN = 0.05
 #: Hold damping [N·m·s/rad] for joints without published torque or velocity limits.
 _FALLBACK_DAMPING = 1.0
 #: Hold damping as a fraction of ``torque_max / velocity_max``: a joint at its top speed is
@@ -120,7 +122,7 @@ class SafetyLimits:
         cls,
         model: RobotModel,
         *,
-        position_margin: ArrayLike = 0.05,
+        position_margin: ArrayLike | None = None,
         force_max: float = math.inf,
         moment_max: float = math.inf,
         stale_sensor_ticks: int = 5,
@@ -138,7 +140,9 @@ class SafetyLimits:
 
         Args:
             model: The robot.
-            position_margin: Repulsive band inside each position limit [rad].
+            position_margin: Repulsive band inside each position limit [rad]; by default the
+                band up to the model's soft limits (a URDF's ``<safety_controller>``) where it
+                has them, else 0.05 rad.
             force_max: Tool force bound [N].
             moment_max: Tool moment bound [N·m].
             stale_sensor_ticks: Ticks without a new reading that trip.
@@ -148,7 +152,18 @@ class SafetyLimits:
         """
         limits = model.limits
         n = model.dof
-        margin = np.broadcast_to(np.asarray(position_margin, dtype=float), (n,)).copy()
+        if position_margin is None:
+            margin = np.full(n, _DEFAULT_MARGIN)
+            if limits.soft_position_min is not None and limits.soft_position_max is not None:
+                # One band per joint: the narrower of the two the file gives.
+                soft = np.minimum(
+                    limits.soft_position_min - limits.position_min,
+                    limits.position_max - limits.soft_position_max,
+                )
+                # A joint without a soft limit has it at the hard one: the default band.
+                margin = np.where(np.isfinite(soft) & (soft > 0), soft, margin)
+        else:
+            margin = np.broadcast_to(np.asarray(position_margin, dtype=float), (n,)).copy()
         finite_torque = np.isfinite(limits.torque_max)
         wall_torque = np.where(finite_torque, limits.torque_max, _FALLBACK_WALL_TORQUE)
         bounded = np.isfinite(limits.position_min) & np.isfinite(limits.position_max)

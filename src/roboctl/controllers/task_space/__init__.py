@@ -1,5 +1,6 @@
 """Task-space control laws: impedance (with and without force sensing), admittance, hybrid
-force/position and operational space control with null-space tasks."""
+force/position and operational space control with null-space tasks, each on the full tool
+pose or on its position only (:class:`TaskAxes`)."""
 
 from roboctl.controllers.references import MissingTaskReference
 from roboctl.controllers.task_space.admittance import AdmittanceController
@@ -20,6 +21,7 @@ from roboctl.controllers.task_space.operational_space import (
     OperationalSpaceGains,
 )
 from roboctl.controllers.task_space.target_impedance import TargetImpedance
+from roboctl.controllers.task_space.task_axes import TaskAxes, default_task_axes
 
 __all__ = [
     "AdmittanceController",
@@ -37,4 +39,6 @@ __all__ = [
     "OperationalSpaceController",
     "OperationalSpaceGains",
     "TargetImpedance",
+    "TaskAxes",
+    "default_task_axes",
 ]

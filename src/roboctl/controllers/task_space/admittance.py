@@ -5,6 +5,7 @@ from __future__ import annotations
 from roboctl.controllers.controller import Capability, Controller
 from roboctl.controllers.references import task_reference
 from roboctl.controllers.task_space.admittance_shaper import AdmittanceGains, AdmittanceShaper
+from roboctl.controllers.task_space.task_axes import TaskAxes
 from roboctl.errors import RoboctlError
 from roboctl.types import Reference, RobotState, TaskReference, TorqueCommand
 
@@ -27,13 +28,27 @@ class AdmittanceController:
     The admittance regulates the pose: the *measured* wrench drives ``x_c``, a desired
     ``ref.wrench`` is not used.
 
+    Task axes: with ``axes=TaskAxes.POSITION`` only the tool point is compliant (the shaper's
+    linear block, driven by the measured force; ``x_c`` keeps the desired orientation). The
+    inner loop has task axes of its own: give it ``TaskAxes.POSITION`` too where the arm
+    cannot control its orientation (fewer than six joints), or keep it ``FULL`` for a tool
+    that is compliant in position and stiff in orientation.
+
     Args:
         inner: The tool-tracking controller; it must require a task reference.
         gains: The admittance of the compliant reference.
         control_period: Controller period [s] (the shaper integrates over it).
+        axes: The compliant task coordinates: the full pose (default) or the position only.
     """
 
-    def __init__(self, inner: Controller, gains: AdmittanceGains, control_period: float) -> None:
+    def __init__(
+        self,
+        inner: Controller,
+        gains: AdmittanceGains,
+        control_period: float,
+        *,
+        axes: TaskAxes = TaskAxes.FULL,
+    ) -> None:
         if not isinstance(inner, Controller):
             raise TypeError(f"inner must be a Controller, got {type(inner).__name__}")
         if Capability.TASK_REFERENCE not in inner.requires:
@@ -43,7 +58,8 @@ class AdmittanceController:
                 "CartesianImpedanceController or an OperationalSpaceController"
             )
         self.inner = inner
-        self.shaper = AdmittanceShaper(gains, control_period)
+        self.shaper = AdmittanceShaper(gains, control_period, axes=axes)
+        self.axes = self.shaper.axes
         self.gains = gains
         self._compliant: TaskReference | None = None
 

@@ -11,6 +11,7 @@ import scipy.linalg
 
 from roboctl.controllers.gains import _positive_number
 from roboctl.controllers.task_space.target_impedance import TargetImpedance, _validate_target
+from roboctl.controllers.task_space.task_axes import TaskAxes, check_task_axes, task_block
 from roboctl.models.robot_model import RobotModel
 from roboctl.types import CartesianReference, FloatArray, TaskReference
 
@@ -70,45 +71,64 @@ class AdmittanceShaper:
     ``ω̇_c = exp₃(φ) ω̇_d + J_l(φ) φ̈ + (J_l(φ) φ̇) × exp₃(φ) ω_d``, neglecting ``J̇_l φ̇``, which
     is second order in the deviation (a feedforward term; the inner loop closes on the pose).
 
+    Task axes: with ``axes=TaskAxes.POSITION`` only the tool point is compliant: ``e = p_c −
+    p_d`` obeys the linear block of the admittance (``M_d``, ``D_d``, ``K_d`` restricted to the
+    linear axes, ``M_d``'s block inverted as a block) under the measured force, and the
+    compliant orientation, angular velocity and acceleration are the desired ones (the
+    measured moment is not used).
+
     Args:
         gains: The admittance.
         control_period: Time between updates [s].
+        axes: The compliant task coordinates: the full pose (default) or the position only.
     """
 
-    def __init__(self, gains: AdmittanceGains, control_period: float) -> None:
+    def __init__(
+        self, gains: AdmittanceGains, control_period: float, *, axes: TaskAxes = TaskAxes.FULL
+    ) -> None:
         self.gains = gains
         self.control_period = _positive_number("control_period", control_period)
-        M_inv = np.linalg.inv(gains.inertia)
-        self._M_inv_K = M_inv @ gains.stiffness
-        self._M_inv_D = M_inv @ gains.damping
+        self.axes = check_task_axes(axes)
+        self._rows = axes.rows
+        self._orientation = axes.has_orientation
+        k = self._count = axes.count
+        M_inv = np.linalg.inv(task_block(gains.inertia, axes))
+        self._M_inv_K = M_inv @ task_block(gains.stiffness, axes)
+        self._M_inv_D = M_inv @ task_block(gains.damping, axes)
         self._M_inv = M_inv
-        augmented = np.zeros((18, 18))
-        augmented[:6, 6:12] = np.eye(6)
-        augmented[6:12, :6] = -self._M_inv_K
-        augmented[6:12, 6:12] = -self._M_inv_D
-        augmented[6:12, 12:] = M_inv
+        augmented = np.zeros((3 * k, 3 * k))
+        augmented[:k, k : 2 * k] = np.eye(k)
+        augmented[k : 2 * k, :k] = -self._M_inv_K
+        augmented[k : 2 * k, k : 2 * k] = -self._M_inv_D
+        augmented[k : 2 * k, 2 * k :] = M_inv
         transition = scipy.linalg.expm(augmented * self.control_period)
-        self._A_d = np.ascontiguousarray(transition[:12, :12])
-        self._B_d = np.ascontiguousarray(transition[:12, 12:])
-        self._z = np.zeros(12)
-        self._e_ddot = np.zeros(6)
+        self._A_d = np.ascontiguousarray(transition[: 2 * k, : 2 * k])
+        self._B_d = np.ascontiguousarray(transition[: 2 * k, 2 * k :])
+        self._z = np.zeros(2 * k)
+        self._e_ddot = np.zeros(k)
         self._started = False
 
     def reset(self) -> None:
         """Start again on the desired reference (zero deviation, at rest)."""
-        self._z = np.zeros(12)
-        self._e_ddot = np.zeros(6)
+        self._z = np.zeros(2 * self._count)
+        self._e_ddot = np.zeros(self._count)
         self._started = False
 
     @property
     def deviation(self) -> FloatArray:
-        """``e = x_c − x_d`` (6,) [m, rad] at the last update (rotation as ``φ``)."""
-        return self._z[:6].copy()
+        """``e = x_c − x_d`` (6,) [m, rad] at the last update (rotation as ``φ``; zero on the
+        axes that are not compliant)."""
+        deviation = np.zeros(6)
+        deviation[self._rows] = self._z[: self._count]
+        return deviation
 
     @property
     def deviation_rate(self) -> FloatArray:
-        """``ė`` (6,) [m/s, rad/s] at the last update."""
-        return self._z[6:].copy()
+        """``ė`` (6,) [m/s, rad/s] at the last update (zero on the axes that are not
+        compliant)."""
+        rate = np.zeros(6)
+        rate[self._rows] = self._z[self._count :]
+        return rate
 
     def update(self, reference: ToolReference, wrench: FloatArray) -> ToolReference:
         """Advance one control period under ``wrench`` [N, N·m] (world axes at the tool, on the
@@ -122,6 +142,8 @@ class AdmittanceShaper:
         if not self._started:
             self._started = True
             return reference
+        if not self._orientation:
+            return self._update_position(reference, wrench[:3])
         z = self._A_d @ self._z + self._B_d @ wrench
         self._z = z
         e, e_dot = z[:6], z[6:]
@@ -141,4 +163,19 @@ class AdmittanceShaper:
         acceleration[3:] = (
             E @ reference.acceleration[3:] + J_left @ e_ddot[3:] + np.cross(spin, omega_d)
         )
+        return reference._replace(pose=pose, twist=twist, acceleration=acceleration)
+
+    def _update_position(self, reference: ToolReference, force: FloatArray) -> ToolReference:
+        """:meth:`update` of a position-only admittance: the linear deviation under ``force``
+        [N], the desired orientation and angular motion unchanged."""
+        z = self._A_d @ self._z + self._B_d @ force
+        self._z = z
+        e, e_dot = z[:3], z[3:]
+        e_ddot = self._M_inv @ force - self._M_inv_K @ e - self._M_inv_D @ e_dot
+        self._e_ddot = e_ddot
+        pose = pin.SE3(reference.pose.rotation, reference.pose.translation + e)
+        twist = np.array(reference.twist, dtype=float)
+        twist[:3] += e_dot
+        acceleration = np.array(reference.acceleration, dtype=float)
+        acceleration[:3] += e_ddot
         return reference._replace(pose=pose, twist=twist, acceleration=acceleration)

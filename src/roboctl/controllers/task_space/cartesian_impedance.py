@@ -19,6 +19,7 @@ from roboctl.controllers.gains import (
 )
 from roboctl.controllers.references import task_reference
 from roboctl.controllers.task_space._gains import critical_damping, task_matrix
+from roboctl.controllers.task_space.task_axes import TaskAxes, check_task_axes, task_block
 from roboctl.models.robot_model import RobotModel, damped_inverse
 from roboctl.types import FloatArray, Reference, RobotState, TorqueCommand
 
@@ -90,11 +91,18 @@ class CartesianImpedanceGains:
         damping_ratio: float = 1.0,
         nullspace_frequency: float = 5.0,
         q: ArrayLike | None = None,
+        axes: TaskAxes = TaskAxes.FULL,
     ) -> CartesianImpedanceGains:
         """Diagonal ``K`` and the damping that gives every mode of ``Λ ë + D ė + K e = 0``
         the ratio ``ζ``, with ``Λ`` the tool's operational-space inertia at ``q`` (default:
-        the model's home pose). For redundant arms (more than 6 joints) the posture gains are
-        ``Kn = ω_n² Mii``, ``Dn = 2 ω_n Mii``; zero otherwise.
+        the model's home pose). For arms redundant for the task (more joints than task
+        coordinates) the posture gains are ``Kn = ω_n² Mii``, ``Dn = 2 ω_n Mii``; zero
+        otherwise.
+
+        For a position-only task (``axes=TaskAxes.POSITION``) the linear block of ``D`` is
+        matched to the 3×3 position-task inertia (the one the law then sees) and the
+        rotational block, which that law does not use, is the full task's; the cross blocks
+        are zero.
 
         Args:
             model: The robot model.
@@ -103,29 +111,42 @@ class CartesianImpedanceGains:
             damping_ratio: ``ζ``, non-negative.
             nullspace_frequency: ``ω_n`` [rad/s] of the posture spring, non-negative.
             q: Configuration [rad] whose inertia sets the damping.
+            axes: The task coordinates the gains are for.
         """
         k_t = _positive_number("translational_stiffness", translational_stiffness)
         k_r = _positive_number("rotational_stiffness", rotational_stiffness)
         zeta = _positive_number("damping_ratio", damping_ratio, allow_zero=True)
         omega_n = _positive_number("nullspace_frequency", nullspace_frequency, allow_zero=True)
+        axes = check_task_axes(axes)
         configuration = model.home if q is None else model.check_q(q)
-        Lambda = model.at(configuration).operational_space().Lambda
+        terms = model.at(configuration)
         stiffness = np.diag([k_t] * 3 + [k_r] * 3)
-        redundant = model.dof > 6
+        damping = critical_damping(stiffness, terms.operational_space().Lambda, zeta)
+        if not axes.has_orientation:
+            rows = axes.rows
+            Lambda = terms.operational_space(axes=axes).Lambda
+            linear = critical_damping(stiffness[rows, rows], Lambda, zeta)
+            damping[rows, :] = 0.0
+            damping[:, rows] = 0.0
+            damping[rows, rows] = linear
+        redundant = model.dof > axes.count
         inertia = _inertia_diagonal(model, configuration)
         return cls(
             stiffness=stiffness,
-            damping=critical_damping(stiffness, Lambda, zeta),
+            damping=damping,
             nullspace_stiffness=omega_n**2 * inertia if redundant else np.zeros(1),
             nullspace_damping=2.0 * omega_n * inertia if redundant else np.zeros(1),
         )
 
     @classmethod
-    def defaults(cls, model: RobotModel) -> CartesianImpedanceGains:
-        """1000 N/m and 50 N·m/rad, critically damped at the home pose; posture spring at
-        5 rad/s for redundant arms. On the Panda the tool then rings at ≈ 9–20 rad/s: soft
-        enough to be pushed by hand, stiff enough to hold a tool against gravity errors."""
-        return cls.critically_damped(model).for_dof(model.dof)
+    def defaults(
+        cls, model: RobotModel, *, axes: TaskAxes = TaskAxes.FULL
+    ) -> CartesianImpedanceGains:
+        """1000 N/m and 50 N·m/rad, critically damped at the home pose for the task ``axes``;
+        posture spring at 5 rad/s for arms redundant for the task. On the Panda the tool then
+        rings at ≈ 9–20 rad/s: soft enough to be pushed by hand, stiff enough to hold a tool
+        against gravity errors."""
+        return cls.critically_damped(model, axes=axes).for_dof(model.dof)
 
 
 class CartesianImpedanceController:
@@ -149,6 +170,16 @@ class CartesianImpedanceController:
     The law regulates the pose only: a desired ``ref.wrench`` is not used (the contact force
     follows from the stiffness and how far below a surface the pose reference lies).
 
+    Task axes: with ``axes=TaskAxes.POSITION`` the spring–damper acts on the tool point only
+    (``J`` the first three rows of the Jacobian, ``x_d − x = p_d − p``, ``K``, ``D`` the
+    linear blocks of the gains, which keep their (6, 6) shape), ``Λ`` and ``N`` are those of
+    the position task, and the orientation is free: no torque comes from an orientation
+    error, the posture term shapes the self-motion (with gains from
+    :meth:`CartesianImpedanceGains.critically_damped` for ``axes``, which also match ``D`` to
+    the position task's inertia). The equilibrium argument above holds for the position:
+    ``p − p_d = K⁻¹ F`` under an external force ``F``. An arm with fewer than six joints needs
+    this: its 6-D ``J M⁻¹ Jᵀ`` is singular everywhere.
+
     One kinematics pass, one RNEA (gravity, or ``C q̇ + g``) and, for the posture term only,
     one ``M⁻¹`` per tick, on the controller's own Pinocchio workspace.
 
@@ -158,6 +189,7 @@ class CartesianImpedanceController:
         coriolis: What bias the law cancels (see :class:`CoriolisCompensation`).
         singular_threshold: Eigenvalue of ``Λ⁻¹`` [1/kg] below which ``Λ`` is damped.
         max_damping: ``λ²`` [1/kg²] of that damping at an exact singularity.
+        axes: The task coordinates: the full pose (default) or the position only.
     """
 
     requires: Capability = Capability.MODEL | Capability.TASK_REFERENCE
@@ -170,6 +202,7 @@ class CartesianImpedanceController:
         coriolis: CoriolisCompensation = CoriolisCompensation.GRAVITY,
         singular_threshold: float = 1e-2,
         max_damping: float = 1e-2,
+        axes: TaskAxes = TaskAxes.FULL,
     ) -> None:
         if not isinstance(coriolis, CoriolisCompensation):
             raise TypeError(
@@ -181,8 +214,11 @@ class CartesianImpedanceController:
         self.coriolis = coriolis
         self.singular_threshold = _positive_number("singular_threshold", singular_threshold)
         self.max_damping = _positive_number("max_damping", max_damping)
-        self._K = self.gains.stiffness
-        self._D = self.gains.damping
+        self.axes = check_task_axes(axes)
+        self._rows = axes.rows
+        self._orientation = axes.has_orientation
+        self._K = task_block(self.gains.stiffness, axes)
+        self._D = task_block(self.gains.damping, axes)
         self._kn = self.gains.nullspace_stiffness
         self._dn = self.gains.nullspace_damping
         self._nullspace = self.gains.has_nullspace_term
@@ -191,7 +227,7 @@ class CartesianImpedanceController:
         self._data = self._pin_model.createData()
         self._tool = model.frame_id(model.tool_frame)
         self._lower = np.tril_indices(model.dof, -1)
-        self._error = np.empty(6)
+        self._error = np.empty(axes.count)
 
     @property
     def dof(self) -> int:
@@ -216,10 +252,14 @@ class CartesianImpedanceController:
         pin.computeJointJacobians(model, data, q)
         pose = pin.updateFramePlacement(model, data, tool)
         J = pin.getFrameJacobian(model, data, tool, _WORLD_ALIGNED)
+        twist = task.twist
         error = self._error
         error[:3] = task.pose.translation - pose.translation
-        error[3:] = pin.log3(task.pose.rotation @ pose.rotation.T)
-        wrench = self._K @ error + self._D @ (task.twist - J @ v)
+        if self._orientation:
+            error[3:] = pin.log3(task.pose.rotation @ pose.rotation.T)
+        else:  # the selected rows, as views: the full task pays nothing for the option
+            J, twist = J[self._rows], twist[self._rows]
+        wrench = self._K @ error + self._D @ (twist - J @ v)
         tau += J.T @ wrench
         if self._nullspace:
             tau += self._project_nullspace(J, q, self._kn * (task.posture - q) - self._dn * v)

@@ -13,6 +13,7 @@ from roboctl.controllers.controller import Capability
 from roboctl.controllers.gains import _positive_number
 from roboctl.controllers.references import task_reference
 from roboctl.controllers.task_space.missing_contact_target import MissingContactTarget
+from roboctl.controllers.task_space.task_axes import TaskAxes, check_task_axes
 from roboctl.errors import InvalidGains, NonFiniteValue, RoboctlError
 from roboctl.models.robot_model import RobotModel
 from roboctl.types import FloatArray, Reference, RobotState, TorqueCommand
@@ -108,10 +109,19 @@ class HybridForcePositionController:
     ``S`` is rebuilt only when the normal changes (a different array with different values;
     references are values, so an array is never modified in place once handed over).
 
+    Task axes: the force direction and the position selection live in the linear block, so
+    with ``axes=TaskAxes.POSITION`` the law is the same on the tool point, without the
+    orientation loop ``M``: ``τ = J_pᵀ F + g(q) + N τ_posture`` with ``J_p`` the first three
+    rows of the Jacobian and ``N`` built from ``J_p``. The orientation is then free (it moves
+    with the self-motion, which the posture term shapes): what an arm with fewer than six
+    joints needs, and enough wherever the tool's orientation does not matter to the contact.
+
     Args:
         model: The controller's model (gravity and kinematics).
-        gains: See :class:`HybridGains`.
+        gains: See :class:`HybridGains`; the rotational gains are not used by a position-only
+            task.
         control_period: Controller period [s] (integrates the force error).
+        axes: The task coordinates: the full pose (default) or the position only.
     """
 
     requires: Capability = (
@@ -121,10 +131,21 @@ class HybridForcePositionController:
         | Capability.CONTACT_TARGET
     )
 
-    def __init__(self, model: RobotModel, gains: HybridGains, *, control_period: float) -> None:
+    def __init__(
+        self,
+        model: RobotModel,
+        gains: HybridGains,
+        *,
+        control_period: float,
+        axes: TaskAxes = TaskAxes.FULL,
+    ) -> None:
         self.model = model
         self.gains = gains
         self.control_period = _positive_number("control_period", control_period)
+        self.axes = check_task_axes(axes)
+        self._rows = axes.rows
+        self._orientation = axes.has_orientation
+        self._diagonal = np.diag_indices(axes.count)
         self._pin_model = model.pinocchio_model
         self._data = self._pin_model.createData()
         self._tool = model.frame_id(model.tool_frame)
@@ -187,6 +208,8 @@ class HybridForcePositionController:
         g = self.gains
         model, data, q, v = self._pin_model, self._data, state.q, state.v
         J = pin.computeFrameJacobian(model, data, q, self._tool, _WORLD_ALIGNED)
+        if not self._orientation:  # the selected rows, a view
+            J = J[self._rows]
         pose = data.oMf[self._tool]
         gravity = pin.computeGeneralizedGravity(model, data, q)
         twist = J @ v
@@ -215,16 +238,18 @@ class HybridForcePositionController:
             - contact_force
         )
         force = self._position_selection @ tangential + normal_force
-        rotation_error = pin.log3(task.pose.rotation @ pose.rotation.T)
-        moment = g.rotational_stiffness * rotation_error - g.rotational_damping * twist[3:]
-
-        tau = J.T @ np.concatenate([force, moment]) + gravity
+        if self._orientation:
+            rotation_error = pin.log3(task.pose.rotation @ pose.rotation.T)
+            moment = g.rotational_stiffness * rotation_error - g.rotational_damping * twist[3:]
+            tau = J.T @ np.concatenate([force, moment]) + gravity
+        else:
+            tau = J.T @ force + gravity
         if self._posture:
             posture = g.null_space_stiffness * (task.posture - q) - g.null_space_damping * v
             JJt = J @ J.T
-            JJt[np.diag_indices(6)] += 1e-4
+            JJt[self._diagonal] += 1e-4
             # LAPACK's Cholesky solve directly: JJᵀ + λ²I is positive definite, and dposv
-            # costs a fifth of np.linalg.solve's wrapper on a 6×6 system.
+            # costs a fifth of np.linalg.solve's wrapper on a 6×6 (or 3×3) system.
             _, projected, info = dposv(JJt, J @ posture)
             if info != 0:
                 projected = np.linalg.solve(JJt, J @ posture)

@@ -16,6 +16,7 @@ from roboctl.controllers.gains import (
 )
 from roboctl.controllers.references import task_reference
 from roboctl.controllers.task_space.target_impedance import TargetImpedance, _validate_target
+from roboctl.controllers.task_space.task_axes import TaskAxes, check_task_axes, task_block
 from roboctl.errors import RoboctlError
 from roboctl.models.robot_model import RobotModel
 from roboctl.types import FloatArray, Reference, RobotState, TorqueCommand
@@ -118,23 +119,37 @@ class ImpedanceController:
     ``ref.wrench`` is not used (the contact force is ``K_d`` times how far below a surface the
     pose reference lies).
 
+    Task axes: with ``axes=TaskAxes.POSITION`` the target is the linear block
+    ``M_d,p ë + D_d,p ė + K_d,p e = f_ext`` of the tool point (``e = p − p_d``, ``J`` the first
+    three rows of the Jacobian, ``J̄`` and the posture projection those of the position task,
+    ``M_d,p`` the linear block of ``M_d`` — inverted as a block); the last step still cancels
+    the whole measured wrench with the full Jacobian, so an external moment neither moves the
+    tool point nor disturbs the self-motion. The orientation is free and moves with the
+    self-motion, which the posture loop shapes: what an arm with fewer than six joints needs.
+
     Args:
         model: The robot model (its tool frame is the task frame).
         gains: Target impedance and posture gains.
+        axes: The task coordinates: the full pose (default) or the position only.
     """
 
     requires: Capability = Capability.MODEL | Capability.FT_SENSOR | Capability.TASK_REFERENCE
 
-    def __init__(self, model: RobotModel, gains: ImpedanceGains) -> None:
+    def __init__(
+        self, model: RobotModel, gains: ImpedanceGains, *, axes: TaskAxes = TaskAxes.FULL
+    ) -> None:
         self.model = model
         self.gains = gains.for_dof(model.dof)
-        self._M_d_inv = np.linalg.inv(self.gains.inertia)
-        self._D = self.gains.damping
-        self._K = self.gains.stiffness
+        self.axes = check_task_axes(axes)
+        self._rows = axes.rows
+        self._orientation = axes.has_orientation
+        self._M_d_inv = np.linalg.inv(task_block(self.gains.inertia, axes))
+        self._D = task_block(self.gains.damping, axes)
+        self._K = task_block(self.gains.stiffness, axes)
         self._kn = self.gains.posture_stiffness
         self._dn = self.gains.posture_damping
         self._posture = bool(self._kn.any() or self._dn.any())
-        self._error = np.empty(6)
+        self._error = np.empty(axes.count)
 
     @property
     def dof(self) -> int:
@@ -158,19 +173,33 @@ class ImpedanceController:
             )
         q, v = state.q, state.v
         terms = self.model.at(q, v)
-        osc = terms.operational_space()
-        J, J_bar = osc.J, osc.J_bar
         pose = terms.frame_pose()
+        twist, acceleration, force = task.twist, task.acceleration, wrench
+        bias = terms.frame_bias_acceleration_world()
         error = self._error
         error[:3] = pose.translation - task.pose.translation
-        error[3:] = pin.log3(pose.rotation @ task.pose.rotation.T)
-        error_rate = J @ v - task.twist
-        task_acceleration = task.acceleration + self._M_d_inv @ (
-            wrench - self._D @ error_rate - self._K @ error
+        if self._orientation:
+            osc = terms.operational_space()
+            error[3:] = pin.log3(pose.rotation @ task.pose.rotation.T)
+        else:  # the selected rows, as views: the full task pays nothing for the option
+            osc = terms.operational_space(axes=self.axes)
+            rows = self._rows
+            twist, acceleration, force, bias = (
+                twist[rows],
+                acceleration[rows],
+                force[rows],
+                bias[rows],
+            )
+        J, J_bar = osc.J, osc.J_bar  # the task's rows of J, and its J̄
+        error_rate = J @ v - twist
+        task_acceleration = acceleration + self._M_d_inv @ (
+            force - self._D @ error_rate - self._K @ error
         )
-        a = J_bar @ (task_acceleration - terms.frame_bias_acceleration_world())
+        a = J_bar @ (task_acceleration - bias)
         if self._posture:
             a0 = self._kn * (task.posture - q) - self._dn * v
             a += a0 - J_bar @ (J @ a0)
-        tau: FloatArray = terms.M @ a + terms.h - J.T @ wrench
+        # The whole measured wrench acts on the arm, whatever the task's axes.
+        J_full = J if self._orientation else terms.frame_jacobian_world()
+        tau: FloatArray = terms.M @ a + terms.h - J_full.T @ wrench
         return TorqueCommand(tau)

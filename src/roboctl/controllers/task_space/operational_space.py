@@ -14,6 +14,7 @@ from roboctl.controllers.gains import _gain_vector, _matching_sizes, _positive_n
 from roboctl.controllers.references import task_reference
 from roboctl.controllers.task_space.null_space.null_space_task import NullSpaceTask
 from roboctl.controllers.task_space.null_space.posture import PostureTask
+from roboctl.controllers.task_space.task_axes import TaskAxes, check_task_axes
 from roboctl.errors import DimensionMismatch, InvalidGains
 from roboctl.models.robot_model import RobotModel, damped_inverse
 from roboctl.types import FloatArray, Reference, RobotState, TorqueCommand
@@ -125,6 +126,14 @@ class OperationalSpaceController:
     ``acceleration``; the null-space tasks read the rest of it (the posture task its
     ``posture``).
 
+    Task axes: with ``axes=TaskAxes.POSITION`` every task quantity above is its linear block
+    (``J`` the first three rows of the Jacobian, ``e = p_d − p``, ``Kp``, ``Kd`` the position
+    gains), ``Λ = (J M⁻¹ Jᵀ)⁻¹`` is 3×3 and ``N`` projects onto the null space of the
+    position task: each axis of the position error still obeys ``ë + Kd ė + Kp e = 0`` on an
+    exact model, the orientation is free (no torque comes from an orientation error) and
+    moves with the self-motion, which the null-space tasks shape. An arm with fewer than six
+    joints needs this: its 6-D ``J M⁻¹ Jᵀ`` is singular everywhere.
+
     Near a singularity ``Λ = (J M⁻¹ Jᵀ)⁻¹`` is damped as in ``operational_space()``
     (Chiaverini's variable damping, :func:`~roboctl.models.robot_model.damped_inverse`, on the
     smallest eigenvalue ``σ`` of ``Λ⁻¹``), so the torque stays bounded; the
@@ -141,6 +150,7 @@ class OperationalSpaceController:
         frame: Task frame (default: the model's tool frame).
         singular_threshold: Eigenvalue of ``Λ⁻¹`` [1/kg] below which ``Λ`` is damped.
         max_damping: Damping ``λ²`` [1/kg²] at an exact singularity.
+        axes: The task coordinates: the full pose (default) or the position only.
     """
 
     requires: Capability = Capability.MODEL | Capability.TASK_REFERENCE
@@ -154,6 +164,7 @@ class OperationalSpaceController:
         frame: str | None = None,
         singular_threshold: float = 1e-2,
         max_damping: float = 1e-2,
+        axes: TaskAxes = TaskAxes.FULL,
     ) -> None:
         if not isinstance(gains, OperationalSpaceGains):
             raise TypeError(
@@ -176,11 +187,15 @@ class OperationalSpaceController:
         self.null_space_tasks: tuple[NullSpaceTask, ...] = tasks
         self.singular_threshold = _positive_number("singular_threshold", singular_threshold)
         self.max_damping = _positive_number("max_damping", max_damping)
-        self._kp = gains.kp
-        self._kd = gains.kd
-        self._shift = self.singular_threshold * np.eye(6)
-        self._acceleration = np.empty(6)
-        self._mass_rhs = np.zeros((model.dof, 7))
+        self.axes = check_task_axes(axes)
+        rows = self._rows = axes.rows
+        k = self._count = axes.count
+        self._orientation = axes.has_orientation
+        self._kp = gains.kp[rows].copy()
+        self._kd = gains.kd[rows].copy()
+        self._shift = self.singular_threshold * np.eye(k)
+        self._acceleration = np.empty(k)
+        self._mass_rhs = np.zeros((model.dof, k + 1))
 
     @property
     def dof(self) -> int:
@@ -197,34 +212,40 @@ class OperationalSpaceController:
         MissingTaskReference for any other reference."""
         task = task_reference(ref, _LAW)
         terms = self.model.at(state.q, state.v)
-        frame = self.frame
+        frame, k = self.frame, self._count
         J = terms.frame_jacobian_world(frame)
         pose = terms.frame_pose(frame)
+        twist, acceleration = task.twist, task.acceleration
+        bias = terms.frame_bias_acceleration_world(frame)
         desired = task.pose
         a = self._acceleration
         a[:3] = desired.translation
         a[:3] -= pose.translation
-        a[3:] = pin.log3(desired.rotation @ pose.rotation.T)
+        if self._orientation:
+            a[3:] = pin.log3(desired.rotation @ pose.rotation.T)
+        else:  # the selected rows, as views: the full task pays nothing for the option
+            rows = self._rows
+            J, twist, acceleration, bias = J[rows], twist[rows], acceleration[rows], bias[rows]
         a *= self._kp
-        a += self._kd * (task.twist - J @ state.v)
-        a += task.acceleration - terms.frame_bias_acceleration_world(frame)
+        a += self._kd * (twist - J @ state.v)
+        a += acceleration - bias
         # One Cholesky factor of M serves both M⁻¹ Jᵀ and M⁻¹ τ₀ (cheaper than forming M⁻¹).
         rhs = self._mass_rhs
-        rhs[:, :6] = J.T
+        rhs[:, :k] = J.T
         tau = terms.h.copy()
         if self.null_space_tasks:
             tau0 = self.null_space_tasks[0].torque(terms, state, task)
             for extra in self.null_space_tasks[1:]:
                 tau0 += extra.torque(terms, state, task)
-            rhs[:, 6] = tau0
+            rhs[:, k] = tau0
             tau += tau0
         else:
-            rhs[:, 6] = 0.0
+            rhs[:, k] = 0.0
         factor, _ = lapack.dpotrf(terms.M)
         solved, _ = lapack.dpotrs(factor, rhs)
         projected = J @ solved  # [J M⁻¹ Jᵀ | J M⁻¹ τ₀]
-        a -= projected[:, 6]
-        tau += J.T @ self._solve_lambda(projected[:, :6], a)
+        a -= projected[:, k]
+        tau += J.T @ self._solve_lambda(projected[:, :k], a)
         return TorqueCommand(tau)
 
     def _solve_lambda(self, Lambda_inv: FloatArray, rhs: FloatArray) -> FloatArray:
