@@ -126,19 +126,24 @@ def test_osc_tracks_the_line_within_a_millimetre(name):
         assert metrics["max_tool_orientation_error_deg"] < np.rad2deg(1e-3)
 
 
-def test_package_meshes_resolve_for_collision_geometry():
-    # The UR5's collision meshes are package://example-robot-data/... STL files: found by
-    # walking up from the URDF, so the plant gets one mesh geom per link and no warning.
-    robot = description("ur5")
+@pytest.mark.parametrize("name", [n for n in CORPUS if CORPUS[n][0].suffix == ".urdf"])
+def test_collision_meshes_resolve_and_load(name):
+    # The meshes are package://example-robot-data/... URIs, found by walking up from the URDF:
+    # every one becomes a mesh geom, STL read by MuJoCo, the Kinova's COLLADA files converted
+    # by the meshes extra (which the test extra installs); none is dropped, so no warning.
+    robot = description(name)
+    assert robot.urdf is not None
+    meshes = [s for s in robot.urdf.collisions if s.kind == "mesh"]
+    assert meshes, "the corpus URDFs all carry collision meshes"
     with warnings.catch_warnings():
         warnings.simplefilter("error", RobotFileWarning)
         plant = MujocoPlant(robot, collision=CollisionGeometry.MESHES)
-    assert plant._model.nmesh >= 6
+    assert plant._model.nmesh == len(meshes)
 
 
 def test_an_unreadable_mesh_is_dropped_with_one_warning(tmp_path):
-    # The panda's collision meshes are found, but roboctl cannot point MuJoCo at DAE files:
-    # any mesh MuJoCo cannot read goes, with one warning; the dynamics do not change.
+    # The panda's package renamed out of reach: no mesh can be found, each goes, with one
+    # warning for all; the dynamics do not change.
     path, locked, home, _ = CORPUS["panda_with_gripper"]
     text = path.read_text().replace("package://example-robot-data/", "package://missing_pkg/")
     moved = tmp_path / "panda.urdf"

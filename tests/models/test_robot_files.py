@@ -140,22 +140,28 @@ def tetrahedron_stl(path, *, binary: bool) -> None:
         )
 
 
-@pytest.mark.parametrize("binary", [True, False])
-def test_a_package_path_resolves_meshes_and_unreadable_ones_are_dropped(tmp_path, binary):
+@pytest.mark.parametrize("kind", ["binary", "ascii", "garbage"])
+def test_a_package_path_resolves_meshes_and_unreadable_ones_are_dropped(tmp_path, kind):
     package = tmp_path / "share" / "arm_description"
     (package / "meshes").mkdir(parents=True)
-    tetrahedron_stl(package / "meshes" / "link1.stl", binary=binary)
+    mesh = package / "meshes" / "link1.stl"
+    if kind == "garbage":
+        mesh.write_bytes(b"not a mesh at all")
+    else:
+        tetrahedron_stl(mesh, binary=kind == "binary")
     path = write(tmp_path, arm_urdf(mesh="package://arm_description/meshes/link1.stl"))
     robot = RobotDescription.from_file(path, package_paths=[tmp_path / "share"])
-    if binary:
-        with warnings.catch_warnings():
-            warnings.simplefilter("error", RobotFileWarning)
-            plant = MujocoPlant(robot, collision=CollisionGeometry.MESHES)
-        assert plant._model.nmesh == 1
-    else:  # found but not readable by MuJoCo: dropped with one warning
-        with pytest.warns(RobotFileWarning, match="could not be read"):
+    if kind == "garbage":  # found but unreadable: dropped with one warning
+        with pytest.warns(RobotFileWarning, match="could not be"):
             plant = MujocoPlant(robot, collision=CollisionGeometry.MESHES)
         assert plant._model.nmesh == 0
+        return
+    # Binary STL goes to MuJoCo as it is; ASCII STL (which MuJoCo cannot read) is converted.
+    with warnings.catch_warnings():
+        warnings.simplefilter("error", RobotFileWarning)
+        plant = MujocoPlant(robot, collision=CollisionGeometry.MESHES)
+    assert plant._model.nmesh == 1
+    assert plant._model.mesh_vertnum[0] == 4
 
 
 def test_a_massless_link_between_joints_is_legal(tmp_path):

@@ -24,6 +24,7 @@ import enum
 import warnings
 from collections.abc import Iterable
 from pathlib import Path
+from typing import Any
 
 import mujoco
 import numpy as np
@@ -266,6 +267,7 @@ def _add_collisions(
     resolver: PackageResolver | None,
 ) -> None:
     dropped: list[str] = []
+    converted: dict[str, bytes] = {}
     for i, shape in enumerate(shapes):
         if not model.existFrame(shape.link):
             continue
@@ -285,22 +287,58 @@ def _add_collisions(
             geom.size = [shape.size[0], 0.0, 0.0]
         else:
             path = None if resolver is None else resolver.resolve(shape.mesh)
-            if path is None or path.suffix.lower() not in _MESH_FORMATS:
+            name = f"collision_mesh_{i}"
+            if path is not None and path.suffix.lower() in _MESH_FORMATS and not _ascii_stl(path):
+                file = str(path)
+            elif path is not None and (stl := _as_stl(path)) is not None:
+                file = converted_name = f"{name}.stl"  # handed to MuJoCo as an asset
+                converted[converted_name] = stl
+            else:
                 spec.delete(geom)
                 dropped.append(shape.mesh)
                 continue
-            mesh = spec.add_mesh(name=f"collision_mesh_{i}", file=str(path), scale=shape.size)
+            mesh = spec.add_mesh(name=name, file=file, scale=shape.size)
             geom.type = mujoco.mjtGeom.mjGEOM_MESH
             geom.meshname = mesh.name
+    if converted:
+        spec.assets = {**spec.assets, **converted}
     if dropped:
         warnings.warn(
             f"{len(dropped)} collision mesh(es) could not be found or read (e.g. "
-            f"{dropped[0]!r}; MuJoCo reads {', '.join(_MESH_FORMATS)}): the plant has no "
+            f"{dropped[0]!r}; MuJoCo reads {', '.join(_MESH_FORMATS)}, and DAE and other "
+            "formats with the `meshes` extra, pip install 'roboctl[meshes]'): the plant has no "
             "collision geometry for them; the dynamics do not need it (give --package-path "
             "to resolve package:// URIs)",
             RobotFileWarning,
             stacklevel=3,
         )
+
+
+def _ascii_stl(path: Path) -> bool:
+    """Whether an STL file is ASCII (MuJoCo reads binary STL only): a binary file's size is
+    fixed by the face count in its header."""
+    if path.suffix.lower() != ".stl":
+        return False
+    size = path.stat().st_size
+    with path.open("rb") as stream:
+        head = stream.read(84)
+    faces = int.from_bytes(head[80:84], "little") if len(head) == 84 else -1
+    return head.startswith(b"solid") and size != 84 + 50 * faces
+
+
+def _as_stl(path: Path) -> bytes | None:
+    """A mesh MuJoCo cannot read (COLLADA ``.dae``, ``.ply``, …) as binary STL, by trimesh
+    (the ``meshes`` extra); ``None`` when trimesh is missing or cannot read it either."""
+    try:
+        import trimesh
+    except ImportError:
+        return None
+    try:
+        mesh: Any = trimesh.load(str(path), force="mesh")  # a Trimesh (its stubs say less)
+        data = mesh.export(file_type="stl")
+    except Exception:  # trimesh raises many kinds for unreadable files
+        return None
+    return data if isinstance(data, bytes) and len(data) > 84 else None  # 84: header, no faces
 
 
 # -------------------------------------------------------------------------------- MJCF files
