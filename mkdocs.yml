@@ -94,6 +94,7 @@ nav:
       - A control tick: concepts/control-tick.md
       - Models and plants: concepts/models-and-plants.md
       - Your own robot: concepts/robot-files.md
+      - Videos and logs: concepts/video-and-logs.md
       - Model error and sensor realism: concepts/model-error.md
       - Rates and the real-time loop: concepts/real-time.md
       - Safety: concepts/safety.md
@@ -108,5 +109,7 @@ nav:
       - Estimators: api/estimators.md
       - Runtime: api/runtime.md
       - Experiments: api/experiments.md
+      - Log formats: api/logs.md
+      - Rendering: api/rendering.md
       - Learning: api/learning.md
   - Changelog: changelog.md

@@ -8,6 +8,7 @@ import subprocess
 import sys
 from pathlib import Path
 
+import numpy as np
 import pytest
 
 from roboctl.cli import main
@@ -289,3 +290,67 @@ def test_demo_compares_every_law_and_writes_the_reports(tmp_path, capsys):
         assert (tmp_path / page).is_file() or Path(page).is_file()
     # On the contact task the force controller wins, by measurement.
     assert result["contact"]["ranking"][0]["controller"] == "hybrid"
+
+
+def test_version_prints_the_package_version(capsys):
+    import roboctl
+
+    with pytest.raises(SystemExit) as info:
+        main(["--version"])
+    assert info.value.code == 0
+    assert capsys.readouterr().out.strip() == f"roboctl {roboctl.__version__}"
+
+
+def test_log_convert_writes_each_format_beside_the_run(tmp_path, capsys):
+    from roboctl.logs import read_csv
+    from roboctl.runtime.run_log import RunLog
+
+    run = tmp_path / "run.npz"
+    assert main(["run", "--duration", "1.0", "--log", str(run), "--json"]) == 0
+    capsys.readouterr()
+    for fmt in ("mcap", "rosbag2", "csv"):
+        assert main(["log", "convert", str(run), "--to", fmt]) == 0
+    assert (tmp_path / "run.mcap").is_file()
+    assert (tmp_path / "run_rosbag2" / "metadata.yaml").is_file()
+    np.testing.assert_array_equal(read_csv(tmp_path / "run.csv").q, RunLog.load(run).q)
+    assert main(["log", "convert", str(tmp_path / "nothing.npz"), "--to", "csv"]) == 2
+    assert "does not exist" in capsys.readouterr().err
+
+
+def test_run_out_writes_the_video_and_log_formats_and_embeds_the_video(tmp_path, capsys):
+    out = tmp_path / "run"
+    argv = ["run", "--duration", "1.0", "--out", str(out), "--json", "--format", "csv"]
+    argv += ["--set", "output.video=true", "--width", "160", "--height", "120", "--fps", "10"]
+    assert main(argv) == 0
+    capsys.readouterr()
+    assert (out / "pd_gravity.mp4").is_file()
+    assert (out / "pd_gravity.csv").is_file()
+    page = (out / "report.html").read_text()
+    assert "<video" in page
+    assert "pd_gravity.mp4" in page
+
+
+def test_replay_renders_a_saved_run_and_says_when_no_display_exists(tmp_path, capsys, monkeypatch):
+    import imageio.v3 as iio
+
+    run = tmp_path / "run.npz"
+    assert main(["run", "--duration", "1.0", "--log", str(run), "--json"]) == 0
+    capsys.readouterr()
+    video = tmp_path / "replay.mp4"
+    argv = ["replay", str(run), "--video", str(video), "--fps", "10"]
+    assert main([*argv, "--width", "160", "--height", "120"]) == 0
+    assert iio.imread(video).shape == (10, 120, 160, 3)  # 1 s at 10 Hz
+    monkeypatch.delenv("DISPLAY", raising=False)
+    monkeypatch.delenv("WAYLAND_DISPLAY", raising=False)
+    capsys.readouterr()
+    assert main(["replay", str(run)]) == 2
+    assert "no display" in capsys.readouterr().err
+    assert main(["run", "--viewer", "--duration", "1.0"]) == 2
+    assert "no display" in capsys.readouterr().err
+
+
+def test_outputs_without_a_destination_are_refused_before_the_run(capsys):
+    assert main(["run", "--set", "output.video=true"]) == 2
+    assert "--video out.mp4 or --out DIR" in capsys.readouterr().err
+    assert main(["compare", "--controllers", "pid", "--video", "a.mp4"]) == 2
+    assert "one video per law" in capsys.readouterr().err

@@ -290,6 +290,8 @@ API_PAGES: dict[str, tuple[str, tuple[str, ...]]] = {
     "estimators": ("Estimators", ("estimators",)),
     "runtime": ("Runtime", ("runtime",)),
     "experiments": ("Experiments", ("experiments",)),
+    "logs": ("Log formats (MCAP, rosbag2, CSV)", ("logs",)),
+    "rendering": ("Rendering (video, viewer)", ("rendering",)),
     "learning": ("Learning (optional `rl` extra)", ("learning",)),
 }
 API_INTRO = """# API reference

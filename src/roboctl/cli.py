@@ -8,24 +8,29 @@ import math
 import sys
 from collections.abc import Mapping, Sequence
 from pathlib import Path
-from typing import Any
+from typing import TYPE_CHECKING, Any
 
 import tomllib
 from rich.console import Console
 from rich.markup import escape
 from rich.table import Table
 
+from roboctl import __version__
 from roboctl.errors import RoboctlError
 from roboctl.experiments.advise import advise
 from roboctl.experiments.compare import Comparison, compare
 from roboctl.experiments.demo import run_demo
 from roboctl.experiments.metrics import METRIC_LABELS
+from roboctl.experiments.outputs import write_outputs
+from roboctl.experiments.progress import progress_for
 from roboctl.experiments.registry import CONTROLLERS
 from roboctl.experiments.scenario import (
     CLI_FIELDS,
+    LOG_FORMATS,
     JointTrajectoryKind,
     PlantKind,
     Scenario,
+    ScenarioResult,
     TaskKind,
     VelocityEstimatorKind,
     load_scenario,
@@ -34,6 +39,9 @@ from roboctl.experiments.scenario import (
 from roboctl.models.builtin import BUILTIN_ROBOTS
 from roboctl.runtime.pacing import PacingStrategy
 from roboctl.runtime.run_log import RunLog
+
+if TYPE_CHECKING:
+    from roboctl.experiments.setup import Setup
 
 #: Metrics the terminal table of ``run`` shows, in order (``--json`` prints every one).
 _SHOWN = (
@@ -50,6 +58,7 @@ def _parser() -> argparse.ArgumentParser:
     parser = argparse.ArgumentParser(
         prog="roboctl", description="Manipulator control: pick, tune, compare and trust."
     )
+    parser.add_argument("--version", action="version", version=f"roboctl {__version__}")
     commands = parser.add_subparsers(dest="command", required=True, metavar="COMMAND")
 
     robots = commands.add_parser(
@@ -77,6 +86,9 @@ def _parser() -> argparse.ArgumentParser:
     )
     run.add_argument("scenario", nargs="?", help="scenario TOML file (default: built in)")
     _add_scenario_flags(run)
+    run.add_argument(
+        "--viewer", action="store_true", help="show the run in MuJoCo's viewer, in real time"
+    )
     _add_common(run)
     run.add_argument("--log", metavar="PATH", help="save the run log (.npz) here")
     run.add_argument("--out", metavar="DIR", help="write the log, metrics, plots and report here")
@@ -148,6 +160,31 @@ def _parser() -> argparse.ArgumentParser:
         "--out", default="roboctl-demo", metavar="DIR", help="report folder (default: %(default)s)"
     )
     demo.add_argument("--json", action="store_true", help="print one JSON object")
+    demo.add_argument("--no-video", action="store_true", help="leave out the runs' videos (faster)")
+
+    replaying = commands.add_parser(
+        "replay", help="replay a saved run in MuJoCo's viewer, or render it to a video"
+    )
+    replaying.add_argument("run", metavar="RUN", help="a run log (.npz) from roboctl run")
+    replaying.add_argument("--video", metavar="PATH", help="render to this MP4 instead")
+    replaying.add_argument("--speed", type=float, default=1.0, help="playback speed (1: real time)")
+    replaying.add_argument("--fps", type=float, default=30.0, help="video frame rate [Hz]")
+    replaying.add_argument("--width", type=int, default=640, help="video width [pixels]")
+    replaying.add_argument("--height", type=int, default=480, help="video height [pixels]")
+
+    logs = commands.add_parser("log", help="convert a saved run to MCAP, rosbag2 or CSV")
+    log_actions = logs.add_subparsers(dest="log_action", required=True, metavar="ACTION")
+    convert = log_actions.add_parser(
+        "convert", help="write a saved run (.npz) as MCAP, a rosbag2 folder or CSV"
+    )
+    convert.add_argument("run", metavar="RUN", help="a run log (.npz) from roboctl run --log/--out")
+    convert.add_argument("--to", required=True, choices=list(LOG_FORMATS), help="the format")
+    convert.add_argument(
+        "--out", metavar="PATH", help="where to write (default: beside RUN, same stem)"
+    )
+    convert.add_argument(
+        "--decimation", type=int, default=1, metavar="N", help="keep every N-th tick"
+    )
     return parser
 
 
@@ -209,6 +246,13 @@ def _add_scenario_flags(run: argparse.ArgumentParser) -> None:
          metavar="DIR")  # fmt: skip
     flag("task_axes", "task coordinates of a task-space law (auto: position only below six "
          "joints)", choices=["auto", "full", "position"])  # fmt: skip
+    flag("video", "render the run to this MP4 after it (headless; default with --out and "
+         "[output] video: DIR/<law>.mp4)", metavar="PATH")  # fmt: skip
+    flag("fps", "video frame rate [Hz]", type=float)
+    flag("width", "video width [pixels], even", type=int)
+    flag("height", "video height [pixels], even", type=int)
+    flag("format", "also write the log as mcap, rosbag2 or csv into --out (repeatable)",
+         action="append", choices=list(LOG_FORMATS))  # fmt: skip
 
 
 def _overrides(args: argparse.Namespace) -> dict[str, Any]:
@@ -220,6 +264,8 @@ def _overrides(args: argparse.Namespace) -> dict[str, Any]:
             continue
         if name == "no_friction":
             overrides[path] = False
+        elif name == "video":
+            overrides[path] = True  # the path itself is where _run writes it
         elif name == "gain":
             for item in value:
                 gain, number = _assignment(item, "--gain", numeric=True)
@@ -281,6 +327,45 @@ def _robots(as_json: bool, console: Console) -> None:
     for row in rows:
         table.add_row(escape(str(row["name"])), str(row["dof"]), escape(str(row["source"])))
     console.print(table)
+
+
+def _replay(args: argparse.Namespace, console: Console) -> None:
+    from roboctl.experiments.setup import build_setup
+    from roboctl.rendering import render_video, replay, setup_environment
+
+    path = Path(args.run)
+    if not path.is_file():
+        raise ValueError(f"run log {str(path)!r} does not exist; give a .npz saved by roboctl run")
+    log = RunLog.load(path)
+    text = log.metadata.get("scenario")
+    if not isinstance(text, str):
+        raise ValueError(
+            f"{str(path)!r} does not record its scenario (a log from an older roboctl); rerun it"
+        )
+    scenario = Scenario.from_dict(tomllib.loads(text))
+    description = scenario.robot.description()
+    environment = setup_environment(build_setup(scenario))
+    if args.video:
+        written = render_video(
+            log, description, args.video, fps=args.fps, width=args.width,
+            height=args.height, environment=environment,
+        )  # fmt: skip
+        console.print(f"video: {escape(str(written))}")
+    else:
+        replay(log, description, environment=environment, speed=args.speed)
+
+
+def _log_convert(args: argparse.Namespace, console: Console) -> None:
+    from roboctl.logs import default_path, export_log, model_for_log, parse_format
+
+    path = Path(args.run)
+    if not path.is_file():
+        raise ValueError(f"run log {str(path)!r} does not exist; give a .npz saved by roboctl run")
+    log = RunLog.load(path)
+    fmt = parse_format(args.to)
+    out = Path(args.out) if args.out else default_path(path, fmt)
+    written = export_log(log, out, fmt, model=model_for_log(log), decimation=args.decimation)
+    console.print(f"{fmt.value}: {escape(str(written))} ({log.steps} ticks)")
 
 
 def _inspect(args: argparse.Namespace, console: Console) -> None:
@@ -394,20 +479,67 @@ def _ranking_table(comparison: Comparison, title: str) -> Table:
     return table
 
 
-def _write_report(out: str, scenario: Scenario, runs: dict[str, RunLog], title: str) -> str:
+def _write_report(
+    out: str,
+    scenario: Scenario,
+    runs: dict[str, RunLog],
+    title: str,
+    *,
+    videos: Mapping[str, Path] | None = None,
+) -> str:
     """Report of ``runs`` (all on ``scenario``'s setup) in ``out``; returns the page's path."""
     from roboctl.experiments.report import write_report
 
-    return str(write_report(out, runs, scenario.robot.description().build_model(), title=title))
+    model = scenario.robot.description().build_model()
+    return str(write_report(out, runs, model, title=title, videos=videos))
+
+
+def _drawn(setup: Setup) -> dict[str, Any]:
+    """The model and the contact surfaces of ``setup``, as ``write_outputs`` takes them."""
+    from roboctl.rendering import setup_environment
+
+    return {"model": setup.model, "environment": setup_environment(setup)}
+
+
+def _check_outputs(args: argparse.Namespace, scenario: Scenario) -> None:
+    """Refuse, before anything runs, outputs that would have nowhere to go."""
+    if getattr(args, "video", None) and args.command != "run":
+        raise ValueError(
+            "--video PATH names one file; give --out DIR and --set output.video=true for one "
+            f"video per law of {args.command}"
+        )
+    out = getattr(args, "out", None)
+    if scenario.output.video and not (out or getattr(args, "video", None)):
+        raise ValueError("output.video: say where the video goes: --video out.mp4 or --out DIR")
+    if scenario.output.formats and not out:
+        raise ValueError("output.formats: the log formats are written into --out DIR; give one")
+
+
+def _view(scenario: Scenario, log_path: str | None) -> ScenarioResult:
+    """Run ``scenario`` in real time in MuJoCo's viewer (one-line error without a display)."""
+    from roboctl.experiments.metrics import summarize
+    from roboctl.experiments.setup import build_setup
+    from roboctl.rendering import view_run
+
+    setup = build_setup(scenario)
+    log = view_run(setup, scenario.robot.description()).log
+    if log is None:  # the viewer always records; a missing log is a bug, not the user's
+        raise RuntimeError("the viewer's run recorded no log")
+    if log_path is not None:
+        log.save(log_path)
+    metrics = summarize(log, setup.model).to_dict()
+    return ScenarioResult(log, metrics, (), setup.gain_values(), setup)
 
 
 def _compare(args: argparse.Namespace, console: Console) -> None:
     names = [name.strip() for name in args.controllers.split(",") if name.strip()]
     scenario = _scenario(args)
-    comparison = compare(scenario, names)
+    _check_outputs(args, scenario)
+    comparison = compare(scenario, names, progress=progress_for(sys.stdout))
     if args.out:
         runs = {entry.label: entry.log for entry in comparison.ranking}
-        page = _write_report(args.out, scenario, runs, "roboctl compare")
+        videos = _compare_outputs(args.out, scenario, comparison)
+        page = _write_report(args.out, scenario, runs, "roboctl compare", videos=videos)
         if not args.json:
             console.print(f"report: {escape(page)}")
     if args.json:
@@ -416,8 +548,27 @@ def _compare(args: argparse.Namespace, console: Console) -> None:
     console.print(_ranking_table(comparison, f"ranked by {comparison.metric} (lower is better)"))
 
 
+def _compare_outputs(out: str, scenario: Scenario, comparison: Comparison) -> dict[str, Path]:
+    """Each law's video and log formats (``[output]``) in ``out``; the videos by run label."""
+    if not (scenario.output.video or scenario.output.formats) or not comparison.ranking:
+        return {}
+    from roboctl.experiments.compare import variant
+    from roboctl.experiments.setup import build_setup
+
+    # Every law runs the same robot and task: one setup gives the model and the surfaces.
+    drawn = _drawn(build_setup(variant(scenario, comparison.ranking[0].controller)))
+    videos = {}
+    for entry in comparison.ranking:
+        outputs = write_outputs(out, entry.label, entry.log, scenario, **drawn)
+        if outputs.video is not None:
+            videos[entry.label] = outputs.video
+    return videos
+
+
 def _advise(args: argparse.Namespace, console: Console) -> None:
-    advice = advise(_scenario(args))
+    scenario = _scenario(args)
+    _check_outputs(args, scenario)
+    advice = advise(scenario, progress=progress_for(sys.stdout))
     if args.json:
         print(json.dumps(advice.to_dict()))
         return
@@ -479,7 +630,7 @@ def _train(args: argparse.Namespace, console: Console) -> None:
 
 
 def _demo(args: argparse.Namespace, console: Console) -> None:
-    result = run_demo(args.out)
+    result = run_demo(args.out, progress=progress_for(sys.stdout), video=not args.no_video)
     if args.json:
         summary = {group: c.to_dict() for group, c in result.comparisons.items()}
         reports = {group: str(path) for group, path in result.group_reports.items()}
@@ -494,8 +645,9 @@ def _demo(args: argparse.Namespace, console: Console) -> None:
 
 def _run(args: argparse.Namespace, console: Console) -> None:
     scenario = _scenario(args)
-    result = run_scenario(scenario, log_path=args.log)
     s = scenario
+    _check_outputs(args, s)  # where the outputs go is checked before the run, not after it
+    result = _view(scenario, args.log) if args.viewer else run_scenario(s, log_path=args.log)
     what = (
         s.reference.task.value
         if isinstance(s.reference.task, TaskKind)
@@ -506,14 +658,25 @@ def _run(args: argparse.Namespace, console: Console) -> None:
         # The task frame of a robot file is the file's tool or its last link: say which.
         how = "" if s.robot.tool_frame else ", the default"
         title += f"; tool frame {s.robot.description().tool_frame}{how}"
+    assert result.setup is not None  # run_scenario and _view both return theirs
     if args.out:
         out = Path(args.out)
         out.mkdir(parents=True, exist_ok=True)
         # The exact setup, gains as used, to rerun with `roboctl run`.
         result.used_scenario(scenario).save(out / "scenario.toml")
-        page = _write_report(args.out, scenario, {s.law: result.log}, title)
+        outputs = write_outputs(
+            out, s.law, result.log, s, **_drawn(result.setup), video_path=args.video
+        )
+        videos = {} if outputs.video is None else {s.law: outputs.video}
+        page = _write_report(args.out, scenario, {s.law: result.log}, title, videos=videos)
         if not args.json:
             console.print(f"report: {escape(page)}")
+    elif args.video:
+        outputs = write_outputs(
+            ".", s.law, result.log, s, **_drawn(result.setup), video_path=args.video
+        )
+        if not args.json:
+            console.print(f"video: {escape(str(outputs.video))}")
     shown: dict[str, Any] = dict(result.metrics)
     if result.trial_logs:
         # A learning law's progress, trial by trial (the metrics are the last trial's).
@@ -540,6 +703,10 @@ def main(argv: Sequence[str] | None = None) -> int:
             _advise(args, console)
         elif args.command == "train":
             _train(args, console)
+        elif args.command == "replay":
+            _replay(args, console)
+        elif args.command == "log":
+            _log_convert(args, console)
         elif args.command == "rt":
             _realtime(args, console)
         elif args.command == "sweep":

@@ -28,7 +28,7 @@ import typing
 
 import roboctl
 
-PACKAGES = ("controllers", "models", "plants", "estimators", "trajectories")
+PACKAGES = ("controllers", "models", "plants", "estimators", "trajectories", "rendering")
 
 #: A bracketed unit such as [rad], [N·m], [1/s], [kg·m²], [-], or the word "dimensionless".
 UNIT = re.compile(
@@ -203,4 +203,6 @@ def test_every_public_roboctl_module_is_covered_or_exempt():
         for info in pkgutil.iter_modules(roboctl.__path__, "roboctl.")
         if info.ispkg and not info.name.split(".")[1].startswith("_")
     }
-    assert subpackages - set(PACKAGES) <= {"runtime", "experiments", "learning"}, subpackages
+    assert subpackages - set(PACKAGES) <= {"runtime", "experiments", "learning", "logs"}, (
+        subpackages
+    )

@@ -115,8 +115,9 @@ def test_every_run_flag_maps_to_a_scenario_field():
         for action in _parser()._actions
         if getattr(action, "choices", None) and "run" in action.choices
     )
+    # Where the results go and how the run is watched are not part of the run it describes.
     flags = {a.dest for a in run._actions if a.option_strings} - {
-        "help", "settings", "json", "log", "out",
+        "help", "settings", "json", "log", "out", "viewer",
     }  # fmt: skip
     assert flags == set(CLI_FIELDS)
     defaults = Scenario()

@@ -9,6 +9,8 @@ _field`. Each row says what setting the field must do on that kind of run:
   another length. Metadata alone does not count.
 * ``ADVICE`` — fields that only ``roboctl advise`` reads: the advice differs (rules or the set
   of laws it measures).
+* ``OUTPUT`` — fields of what is written after the run (``[output]``): the files written
+  (names and sizes) differ.
 * ``REFUSED`` — building the run fails with a one-line ScenarioError naming the field.
 """
 
@@ -18,12 +20,14 @@ import dataclasses
 import enum
 import typing
 from functools import cache
+from pathlib import Path
 from typing import Any
 
 import numpy as np
 import pytest
 
 from roboctl.experiments.advise import applicable_setups, select_rules
+from roboctl.experiments.outputs import write_outputs
 from roboctl.experiments.scenario import Scenario, ScenarioError
 from roboctl.experiments.setup import build_setup
 from roboctl.models.builtin import BUILTIN_ROBOTS, PANDA_DH
@@ -33,6 +37,7 @@ from roboctl.runtime.run_log import _SERIES, RunLog
 class Does(enum.Enum):
     CHANGES = "changes the run"
     ADVICE = "changes the advice"
+    OUTPUT = "changes what is written"
     REFUSED = "is refused"
 
 
@@ -44,7 +49,10 @@ PRESS = {"duration": 0.6, "reference.task": "press"}  # long enough to touch the
 #: Seeds only matter where something is random.
 NOISY = {"sensors.encoder_noise_rad": 1e-4}
 
-C, A, R = Does.CHANGES, Does.ADVICE, Does.REFUSED
+C, A, R, W = Does.CHANGES, Does.ADVICE, Does.REFUSED, Does.OUTPUT
+#: Runs with a video (small and short: what is compared is the file written).
+JOINT_VIDEO = {**JOINT, "output.video": True, "output.width": 160, "output.height": 120}
+LINE_VIDEO = {**LINE, "output.video": True, "output.width": 160, "output.height": 120}
 UR5_FILE = str(BUILTIN_ROBOTS["ur5"].path)
 #: The Panda's home with the first joint turned by 0.2 rad.
 PANDA_HOME = [0.2, -np.pi / 4, 0.0, -3 * np.pi / 4, 0.0, np.pi / 2, np.pi / 4]
@@ -98,6 +106,11 @@ TABLE: dict[str, list[tuple[dict[str, Any], Any, Does]]] = {
     ],
     "controller.policy": [(JOINT, "runs/somewhere", R), (LINE, "runs/somewhere", R)],
     "controller.task_axes": [(JOINT, "position", R), (LINE, "position", C)],
+    "output.video": [(JOINT, True, W), (LINE, True, W)],
+    "output.fps": [(JOINT_VIDEO, 10.0, W), (LINE_VIDEO, 10.0, W), (JOINT, 10.0, R)],
+    "output.width": [(JOINT_VIDEO, 200, W), (LINE_VIDEO, 200, W), (JOINT_VIDEO, 201, R)],
+    "output.height": [(JOINT_VIDEO, 100, W), (LINE_VIDEO, 100, W), (LINE, 100, R)],
+    "output.formats": [(JOINT, ["csv"], W), (LINE, ["mcap"], W), (JOINT, ["bag"], R)],
     "facts.model": [({**JOINT, "plant.payload_kg": 1.0}, "known", A), (LINE, "none", A)],
     "facts.disturbances": [(JOINT, True, A), (PRESS, True, A)],
 }
@@ -155,6 +168,13 @@ def differs(a: RunLog, b: RunLog) -> bool:
     return a.extras.keys() != b.extras.keys()
 
 
+def written(s: Scenario, folder: Path) -> dict[str, int]:
+    """The files the run's outputs write, by path relative to ``folder``, with their sizes."""
+    setup = build_setup(s)
+    write_outputs(folder, "run", run_of(s.to_toml()), s, model=setup.model)
+    return {str(p.relative_to(folder)): p.stat().st_size for p in folder.rglob("*") if p.is_file()}
+
+
 def advice_of(s: Scenario) -> tuple[Any, ...]:
     """What ``advise`` decides before measuring: its rules and the laws it would measure."""
     try:
@@ -179,7 +199,7 @@ ROWS = [
 
 @pytest.mark.slow
 @pytest.mark.parametrize(("path", "base", "value", "does"), ROWS)
-def test_every_field_changes_the_run_or_is_refused(path, base, value, does):
+def test_every_field_changes_the_run_or_is_refused(path, base, value, does, tmp_path):
     reference = scenario(base)
     if does is Does.REFUSED:
         with pytest.raises(ScenarioError) as info:
@@ -193,5 +213,8 @@ def test_every_field_changes_the_run_or_is_refused(path, base, value, does):
     assert changed != reference, "the override did not reach the scenario"
     if does is Does.ADVICE:
         assert advice_of(changed) != advice_of(reference)
+        return
+    if does is Does.OUTPUT:
+        assert written(reference, tmp_path / "reference") != written(changed, tmp_path / "changed")
         return
     assert differs(run_of(reference.to_toml()), run_of(changed.to_toml()))

@@ -24,6 +24,7 @@ from roboctl.capability import Capability
 from roboctl.errors import RoboctlError
 from roboctl.experiments.compare import Comparison, rank, run_setups, scenario_kind, variant
 from roboctl.experiments.metrics import ranking_metric
+from roboctl.experiments.progress import Progress, SilentProgress
 from roboctl.experiments.registry import CONTROLLERS
 from roboctl.experiments.scenario import ModelKnowledge, Scenario, ScenarioError, TaskKind
 from roboctl.experiments.setup import Setup, build_setup
@@ -156,9 +157,10 @@ def applicable_setups(scenario: Scenario) -> tuple[list[tuple[str, Setup]], list
     return setups, skipped
 
 
-def advise(scenario: Scenario) -> Advice:
+def advise(scenario: Scenario, *, progress: Progress | None = None) -> Advice:
     """Measure every law that applies to ``scenario`` and recommend the best, with the rules
-    that explain the choice and the laws left out.
+    that explain the choice and the laws left out; ``progress`` (by default silent) is told
+    of each run as it begins (``"running pid"``).
 
     Raises:
         ScenarioError: If no registered law applies.
@@ -171,5 +173,11 @@ def advise(scenario: Scenario) -> Advice:
             )]
         )  # fmt: skip
     metric = ranking_metric(scenario_kind(scenario))
-    comparison = Comparison(scenario, metric, tuple(rank(run_setups(setups, metric))))
+    progress = progress or SilentProgress()
+    progress.start(len(setups), "advise")
+    try:
+        entries = run_setups(setups, metric, progress=progress)
+    finally:
+        progress.done()
+    comparison = Comparison(scenario, metric, tuple(rank(entries)))
     return Advice(select_rules(scenario), comparison, tuple(skipped))

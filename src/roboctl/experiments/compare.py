@@ -8,6 +8,7 @@ from typing import Any, NamedTuple
 
 from roboctl.errors import RoboctlError
 from roboctl.experiments.metrics import RunKind, ranking_metric, summarize
+from roboctl.experiments.progress import Progress, SilentProgress
 from roboctl.experiments.registry import CONTROLLERS
 from roboctl.experiments.scenario import Scenario, ScenarioError, TaskKind
 from roboctl.experiments.setup import Setup, build_setup
@@ -95,11 +96,15 @@ def variant(scenario: Scenario, name: str) -> Scenario:
     return Scenario.from_dict(data)
 
 
-def compare(scenario: Scenario, controllers: Sequence[str]) -> Comparison:
+def compare(
+    scenario: Scenario, controllers: Sequence[str], *, progress: Progress | None = None
+) -> Comparison:
     """Run each of ``controllers`` on ``scenario`` (same plant, reference, seed) and rank
     them by the run kind's metric (:func:`~roboctl.experiments.metrics.ranking_metric`).
 
     Every law's setup is built before any runs, so a law that does not fit fails at once.
+    ``progress`` (by default silent) is told of each run as it begins: ``"running pid"``,
+    one step per law.
 
     Raises:
         ScenarioError: Listing every law that does not fit the scenario, one per line.
@@ -118,13 +123,24 @@ def compare(scenario: Scenario, controllers: Sequence[str]) -> Comparison:
     if problems:
         raise ScenarioError(problems)
     metric = ranking_metric(scenario_kind(scenario))
-    return Comparison(scenario, metric, tuple(rank(run_setups(setups, metric))))
+    progress = progress or SilentProgress()
+    progress.start(len(setups), "compare")
+    try:
+        entries = run_setups(setups, metric, progress=progress)
+    finally:
+        progress.done()
+    return Comparison(scenario, metric, tuple(rank(entries)))
 
 
-def run_setups(setups: Sequence[tuple[str, Setup]], metric: str) -> list[Entry]:
-    """Run each setup and score it by ``metric`` (a missing metric scores ``inf``)."""
+def run_setups(
+    setups: Sequence[tuple[str, Setup]], metric: str, *, progress: Progress | None = None
+) -> list[Entry]:
+    """Run each setup and score it by ``metric`` (a missing metric scores ``inf``); each run
+    is one ``progress.step("running <law>")`` (the caller starts and ends the batch)."""
     entries = []
     for name, setup in setups:
+        if progress is not None:
+            progress.step(f"running {name}")
         result = setup.run()
         metrics = summarize(result.log, setup.model).to_dict()
         score = float(metrics.get(metric, math.inf))

@@ -102,7 +102,9 @@ class Metrics:
         itae_joint_error_rad_s2: ``∫ (t − t₀) ‖q_ref − q‖₂ dt`` [rad·s²].
         settling_time_s: Time from the moment the reference becomes constant until every
             moving joint stays within ±2 % of its step (the move from ``q`` at the first tick
-            to the final reference) [s]; ``inf`` if the log ends unsettled; ``None`` unless
+            to the final reference) [s]; 0 when every moving joint is already inside that band
+            at the tick the reference stops (it tracked the move that closely: a measured
+            value, not a missing one); ``inf`` if the log ends unsettled; ``None`` unless
             the reference is step-like (constant over at least the last 10 % of the run after
             a move of at least 1 µrad).
         overshoot_percent: Largest excursion past the final reference in the direction of the

@@ -37,6 +37,7 @@ from roboctl.plants.sensors import JointSensors
 from roboctl.runtime.run_log import RunLog
 
 if typing.TYPE_CHECKING:
+    from roboctl.experiments.setup import Setup
     from roboctl.models.description import RobotDescription
 
 if sys.version_info >= (3, 11):
@@ -401,6 +402,46 @@ class ControllerSettings:
         return problems
 
 
+#: Log formats a run can be written in besides its ``.npz`` (see ``roboctl.logs``).
+LOG_FORMATS = ("mcap", "rosbag2", "csv")
+
+
+@dataclass(frozen=True, kw_only=True)
+class OutputSettings:
+    """What a run writes besides its metrics, into the folder of ``roboctl run --out``.
+
+    Attributes:
+        video: Render an MP4 of the run from its logged states (after the run; headless).
+        fps: Video frame rate [Hz].
+        width: Video width [pixels], even (H.264).
+        height: Video height [pixels], even.
+        formats: Log formats to write besides the ``.npz``: ``mcap``, ``rosbag2``, ``csv``.
+    """
+
+    video: bool = False
+    fps: float = 30.0
+    width: int = 640
+    height: int = 480
+    formats: list[str] = field(default_factory=list)
+
+    def problems(self, path: str) -> list[str]:
+        """Range problems of these settings."""
+        problems = _positive(path, self, "fps", "width", "height")
+        for name in ("width", "height"):
+            value = getattr(self, name)
+            if value > 0 and value % 2:
+                problems.append(f"{path}{name}: must be even (H.264 video), got {value}")
+        defaults = OutputSettings()
+        if not self.video:
+            for name in ("fps", "width", "height"):
+                if getattr(self, name) != getattr(defaults, name):
+                    problems.append(f"{path}{name}: only a video has it; set {path}video = true")
+        for name in self.formats:
+            if name not in LOG_FORMATS:
+                problems.append(_unknown(f"{path}formats", name, list(LOG_FORMATS), "log format"))
+        return problems
+
+
 #: The law a joint run uses when the scenario names none.
 DEFAULT_JOINT_LAW = "pd_gravity"
 #: The law a task run uses when the scenario names none: it tracks the tool without needing a
@@ -452,6 +493,7 @@ class Scenario:
         estimator: The state estimator.
         controller: The control law.
         facts: What is known about the setup (used by ``roboctl advise`` only).
+        output: Video and log formats written with the run (``roboctl run --out``).
     """
 
     robot: RobotSettings = field(default_factory=RobotSettings)
@@ -464,6 +506,7 @@ class Scenario:
     estimator: EstimatorSettings = field(default_factory=EstimatorSettings)
     controller: ControllerSettings = field(default_factory=ControllerSettings)
     facts: FactsSettings = field(default_factory=FactsSettings)
+    output: OutputSettings = field(default_factory=OutputSettings)
 
     def problems(self) -> list[str]:
         """Every range or cross-field problem, one line each (empty when runnable).
@@ -654,6 +697,11 @@ CLI_FIELDS: dict[str, str] = {
     "trials": "controller.trials",
     "policy": "controller.policy",
     "task_axes": "controller.task_axes",
+    "video": "output.video",
+    "fps": "output.fps",
+    "width": "output.width",
+    "height": "output.height",
+    "format": "output.formats",
 }
 
 
@@ -665,12 +713,14 @@ class ScenarioResult(NamedTuple):
         metrics: Flat metrics, JSON-ready (the one vocabulary: names with units).
         trial_logs: Every trial's log for learning laws; empty otherwise.
         gains: The gains the controller actually used, as scenario values.
+        setup: The setup it ran on (for what is written after the run: video, log formats).
     """
 
     log: RunLog
     metrics: dict[str, Any]
     trial_logs: tuple[RunLog, ...] = ()
     gains: dict[str, Any] = {}  # noqa: RUF012 (NamedTuple default, never mutated)
+    setup: Setup | None = None
 
     def used_scenario(self, scenario: Scenario) -> Scenario:
         """``scenario`` with the gains the run actually used written in (``--out``)."""
@@ -735,13 +785,14 @@ def run_scenario(scenario: Scenario, *, log_path: str | Path | None = None) -> S
     setup = build_setup(scenario)
     result = setup.run(log_path=log_path)
     metrics = summarize(result.log, setup.model).to_dict()
-    return ScenarioResult(result.log, metrics, result.trial_logs, setup.gain_values())
+    return ScenarioResult(result.log, metrics, result.trial_logs, setup.gain_values(), setup)
 
 
 # ----------------------------------------------------------------------------- internals
 
 _SECTIONS = (
     "robot", "plant", "sensors", "environment", "reference", "estimator", "controller", "facts",
+    "output",
 )  # fmt: skip
 
 

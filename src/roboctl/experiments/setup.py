@@ -24,6 +24,7 @@ from typing import Any, NamedTuple
 import numpy as np
 import pinocchio as pin
 
+import roboctl
 from roboctl.controllers.controller import Controller
 from roboctl.controllers.joint.ilc import LearnedFeedforwardController
 from roboctl.controllers.joint.ilc_update import IterativeLearningUpdate
@@ -350,6 +351,13 @@ def build_setup(
                 "task": task.value if task is not None else None,
                 "trajectory": s.reference.trajectory.value if task is None else None,
                 "seed": s.seed,
+                # What a log reader needs to rebuild the run (replay, MCAP and rosbag2 metadata).
+                "joint_names": list(model.joint_names),
+                "tool_frame": model.tool_frame,
+                "controller": s.law,
+                "gains": gain_values(built.gains),
+                "scenario": s.to_toml(),
+                "roboctl_version": roboctl.__version__,
             },
         )
     except CapabilityMissing as e:

@@ -6,16 +6,18 @@
 - **URDF** files and **DH tables** reach MuJoCo through the Pinocchio model roboctl built from
   them (locked joints removed, continuous joints as unbounded hinges): one body per joint with
   the same placement, inertia and armature, and a site for every frame. Model and plant then
-  agree by construction (``roboctl.models.agreement`` checks it), and the dynamics never need
+  agree by construction (``roboctl.plants.agreement`` checks it), and the dynamics never need
   the meshes. Collision geometry is added only on request (``collision="meshes"``), from the
-  URDF's ``<collision>`` shapes; a mesh that cannot be found or read is dropped with one
-  warning.
+  URDF's ``<collision>`` shapes: binary STL and OBJ as they are, ASCII STL and COLLADA
+  converted by trimesh (the ``meshes`` extra); a mesh that cannot be found or read is dropped
+  with one warning.
 
 MuJoCo refuses a moving body without mass or rotational inertia, which URDF and Pinocchio
 allow (a massless link between two joints): such a body gets :data:`MIN_MASS` and
 :data:`MIN_INERTIA`, far below anything that shows in the dynamics. An inertia that violates
-the triangle inequality (which MuJoCo also refuses) has its two smaller principal moments
-raised just enough; the agreement check then says whether that shows.
+the triangle inequality (which MuJoCo also refuses) is mended by an exact transfer across its
+joint (:func:`physically_consistent_inertias`), or raised just enough where that is not
+possible; the agreement check then says whether it shows.
 """
 
 from __future__ import annotations
@@ -127,11 +129,11 @@ def pinocchio_spec(
         _set_inertia(body, inertias[j])
         _add_joint(body, model, j)
         bodies[j] = body
+    sites = {"universe"}
     for frame in model.frames:
-        if frame.type in (pin.FrameType.JOINT, pin.FrameType.FIXED_JOINT) or frame.name == (
-            "universe"
-        ):
-            continue
+        if frame.type in (pin.FrameType.JOINT, pin.FrameType.FIXED_JOINT) or frame.name in sites:
+            continue  # MuJoCo names are unique: the first frame of a name gets the site
+        sites.add(frame.name)
         bodies[frame.parentJoint].add_site(
             name=frame.name,
             pos=np.array(frame.placement.translation),
