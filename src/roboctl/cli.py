@@ -34,7 +34,7 @@ from roboctl.experiments.scenario import (
     TaskKind,
     VelocityEstimatorKind,
     load_scenario,
-    run_scenario,
+    run_setup,
 )
 from roboctl.models.builtin import BUILTIN_ROBOTS
 from roboctl.runtime.pacing import PacingStrategy
@@ -515,20 +515,18 @@ def _check_outputs(args: argparse.Namespace, scenario: Scenario) -> None:
         raise ValueError("output.formats: the log formats are written into --out DIR; give one")
 
 
-def _view(scenario: Scenario, log_path: str | None) -> ScenarioResult:
-    """Run ``scenario`` in real time in MuJoCo's viewer (one-line error without a display)."""
+def _view(setup: Setup, scenario: Scenario, log_path: str | None) -> ScenarioResult:
+    """Run ``setup`` in real time in MuJoCo's viewer (one-line error without a display)."""
     from roboctl.experiments.metrics import summarize
-    from roboctl.experiments.setup import build_setup
     from roboctl.rendering import view_run
 
-    setup = build_setup(scenario)
     log = view_run(setup, scenario.robot.description()).log
     if log is None:  # the viewer always records; a missing log is a bug, not the user's
         raise RuntimeError("the viewer's run recorded no log")
     if log_path is not None:
         log.save(log_path)
     metrics = summarize(log, setup.model).to_dict()
-    return ScenarioResult(log, metrics, (), setup.gain_values(), setup)
+    return ScenarioResult(log, metrics, (), setup.gain_values())
 
 
 def _compare(args: argparse.Namespace, console: Console) -> None:
@@ -647,7 +645,10 @@ def _run(args: argparse.Namespace, console: Console) -> None:
     scenario = _scenario(args)
     s = scenario
     _check_outputs(args, s)  # where the outputs go is checked before the run, not after it
-    result = _view(scenario, args.log) if args.viewer else run_scenario(s, log_path=args.log)
+    from roboctl.experiments.setup import build_setup
+
+    setup = build_setup(s)
+    result = _view(setup, s, args.log) if args.viewer else run_setup(setup, log_path=args.log)
     what = (
         s.reference.task.value
         if isinstance(s.reference.task, TaskKind)
@@ -658,23 +659,18 @@ def _run(args: argparse.Namespace, console: Console) -> None:
         # The task frame of a robot file is the file's tool or its last link: say which.
         how = "" if s.robot.tool_frame else ", the default"
         title += f"; tool frame {s.robot.description().tool_frame}{how}"
-    assert result.setup is not None  # run_scenario and _view both return theirs
     if args.out:
         out = Path(args.out)
         out.mkdir(parents=True, exist_ok=True)
         # The exact setup, gains as used, to rerun with `roboctl run`.
         result.used_scenario(scenario).save(out / "scenario.toml")
-        outputs = write_outputs(
-            out, s.law, result.log, s, **_drawn(result.setup), video_path=args.video
-        )
+        outputs = write_outputs(out, s.law, result.log, s, **_drawn(setup), video_path=args.video)
         videos = {} if outputs.video is None else {s.law: outputs.video}
         page = _write_report(args.out, scenario, {s.law: result.log}, title, videos=videos)
         if not args.json:
             console.print(f"report: {escape(page)}")
     elif args.video:
-        outputs = write_outputs(
-            ".", s.law, result.log, s, **_drawn(result.setup), video_path=args.video
-        )
+        outputs = write_outputs(".", s.law, result.log, s, **_drawn(setup), video_path=args.video)
         if not args.json:
             console.print(f"video: {escape(str(outputs.video))}")
     shown: dict[str, Any] = dict(result.metrics)

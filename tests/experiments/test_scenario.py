@@ -147,3 +147,13 @@ def test_example_sweeps_are_valid(path):
 
     sweep = load_sweep(path)
     assert len(sweep.points) >= 2  # every point already validated as a scenario
+
+
+def test_a_scenario_result_crosses_process_boundaries():
+    # Sweeps and process pools send results between processes: nothing unpicklable (a
+    # simulator, a model) may ride along.
+    import pickle
+
+    result = run_scenario(Scenario().with_overrides({"duration": 1.0, "plant.kind": "rigid"}))
+    again = pickle.loads(pickle.dumps(result))
+    assert again.metrics == result.metrics

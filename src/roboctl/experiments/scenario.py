@@ -713,14 +713,12 @@ class ScenarioResult(NamedTuple):
         metrics: Flat metrics, JSON-ready (the one vocabulary: names with units).
         trial_logs: Every trial's log for learning laws; empty otherwise.
         gains: The gains the controller actually used, as scenario values.
-        setup: The setup it ran on (for what is written after the run: video, log formats).
     """
 
     log: RunLog
     metrics: dict[str, Any]
     trial_logs: tuple[RunLog, ...] = ()
     gains: dict[str, Any] = {}  # noqa: RUF012 (NamedTuple default, never mutated)
-    setup: Setup | None = None
 
     def used_scenario(self, scenario: Scenario) -> Scenario:
         """``scenario`` with the gains the run actually used written in (``--out``)."""
@@ -779,13 +777,24 @@ def run_scenario(scenario: Scenario, *, log_path: str | Path | None = None) -> S
     Raises:
         ScenarioError: For a setting the robot or controller cannot honour (before the run).
     """
-    from roboctl.experiments.metrics import summarize
     from roboctl.experiments.setup import build_setup
 
-    setup = build_setup(scenario)
+    return run_setup(build_setup(scenario), log_path=log_path)
+
+
+def run_setup(setup: Setup, *, log_path: str | Path | None = None) -> ScenarioResult:
+    """Run a built setup and compute its metrics (what :func:`run_scenario` does once the
+    setup is built; the caller keeps the setup, e.g. for what is written after the run).
+
+    Args:
+        setup: The setup (:func:`roboctl.experiments.setup.build_setup`).
+        log_path: Where to save the run log (``.npz``), if anywhere.
+    """
+    from roboctl.experiments.metrics import summarize
+
     result = setup.run(log_path=log_path)
     metrics = summarize(result.log, setup.model).to_dict()
-    return ScenarioResult(result.log, metrics, result.trial_logs, setup.gain_values(), setup)
+    return ScenarioResult(result.log, metrics, result.trial_logs, setup.gain_values())
 
 
 # ----------------------------------------------------------------------------- internals
