@@ -354,3 +354,12 @@ def test_outputs_without_a_destination_are_refused_before_the_run(capsys):
     assert "--video out.mp4 or --out DIR" in capsys.readouterr().err
     assert main(["compare", "--controllers", "pid", "--video", "a.mp4"]) == 2
     assert "one video per law" in capsys.readouterr().err
+
+
+def test_destinations_are_checked_before_the_run(tmp_path, capsys):
+    afile = tmp_path / "afile"
+    afile.write_text("")
+    assert main(["run", "--out", str(afile)]) == 2
+    assert "is a file; give a folder" in capsys.readouterr().err
+    assert main(["run", "--log", str(tmp_path / "missing" / "run.npz")]) == 2
+    assert "does not exist; create it first" in capsys.readouterr().err

@@ -503,12 +503,19 @@ def _drawn(setup: Setup) -> dict[str, Any]:
 
 def _check_outputs(args: argparse.Namespace, scenario: Scenario) -> None:
     """Refuse, before anything runs, outputs that would have nowhere to go."""
+    out = getattr(args, "out", None)
+    if out and Path(out).exists() and not Path(out).is_dir():
+        raise ValueError(f"--out {out!r} is a file; give a folder (it is created if missing)")
+    log = getattr(args, "log", None)
+    if log and not Path(log).parent.is_dir():
+        raise ValueError(
+            f"--log {log!r}: folder {str(Path(log).parent)!r} does not exist; create it first"
+        )
     if getattr(args, "video", None) and args.command != "run":
         raise ValueError(
             "--video PATH names one file; give --out DIR and --set output.video=true for one "
             f"video per law of {args.command}"
         )
-    out = getattr(args, "out", None)
     if scenario.output.video and not (out or getattr(args, "video", None)):
         raise ValueError("output.video: say where the video goes: --video out.mp4 or --out DIR")
     if scenario.output.formats and not out:

@@ -157,3 +157,11 @@ def test_a_scenario_result_crosses_process_boundaries():
     result = run_scenario(Scenario().with_overrides({"duration": 1.0, "plant.kind": "rigid"}))
     again = pickle.loads(pickle.dumps(result))
     assert again.metrics == result.metrics
+
+
+@pytest.mark.parametrize(
+    "text", ["new\nline.urdf", 'quote"d.urdf', "back\\slash.urdf", "t\tab.urdf"]
+)
+def test_saved_strings_reload_whatever_they_hold(tmp_path, text):
+    scenario = Scenario.from_dict({"robot": {"name": "arm", "file": text}})
+    assert load_scenario(scenario.save(tmp_path / "s.toml")) == scenario

@@ -24,6 +24,7 @@ from __future__ import annotations
 import dataclasses
 import difflib
 import enum
+import json
 import math
 import sys
 import typing
@@ -169,10 +170,9 @@ class RobotSettings:
     @property
     def short_form(self) -> str | None:
         """``robot = "…"`` when nothing but a name or a file is set, else ``None``."""
-        plain = dataclasses.replace(self, name=RobotSettings().name, file="")
-        if plain != RobotSettings():
-            return None
-        return self.file or self.name
+        short = self.file or self.name
+        # Only where reading it back gives these settings (a file's robot is named after it).
+        return short if RobotSettings.named(short) == self else None
 
     def problems(self, path: str) -> list[str]:
         """Shape problems (what needs the file is checked when the setup is built)."""
@@ -1011,6 +1011,7 @@ def _toml_value(value: Any) -> str:
             "{ " + ", ".join(f"{_toml_key(k)} = {_toml_value(v)}" for k, v in value.items()) + " }"
         )
     if isinstance(value, str):
-        escaped = value.replace("\\", "\\\\").replace('"', '\\"')
-        return f'"{escaped}"'
+        # JSON's string escapes are TOML's basic-string escapes (newlines, quotes, control
+        # characters); DEL is the one control character JSON leaves as it is.
+        return json.dumps(value, ensure_ascii=False).replace("\x7f", "\\u007f")
     raise TypeError(f"cannot write {value!r} to TOML")
