@@ -363,3 +363,19 @@ def test_destinations_are_checked_before_the_run(tmp_path, capsys):
     assert "is a file; give a folder" in capsys.readouterr().err
     assert main(["run", "--log", str(tmp_path / "missing" / "run.npz")]) == 2
     assert "does not exist; create it first" in capsys.readouterr().err
+
+
+@pytest.mark.parametrize(
+    ("text", "match"), [("{}", "not a policy description"), ("not json", "not a policy")]
+)
+def test_a_broken_policy_description_is_one_line(tmp_path, capsys, text, match):
+    (tmp_path / "policy.json").write_text(text)
+    assert main(["run", "--controller", "policy", "--policy", str(tmp_path)]) == 2
+    err = capsys.readouterr().err
+    assert match in err
+    assert str(tmp_path / "policy.json") in err
+
+
+def test_a_run_too_long_to_log_is_refused_before_it_starts(capsys):
+    assert main(["run", "--duration", "1e9", "--plant", "rigid"]) == 2
+    assert "shorten the run" in capsys.readouterr().err

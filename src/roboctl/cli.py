@@ -291,8 +291,14 @@ def _policy_period(path: str) -> float:
     metadata = folder / "policy.json"
     if not metadata.is_file():
         raise ValueError(f"no policy.json in {str(folder)!r}; pass a `roboctl train --out` folder")
-    config = json.loads(metadata.read_text())["config"]
-    return float(config["control_period"])
+    try:
+        config = json.loads(metadata.read_text())["config"]
+        return float(config["control_period"])
+    except (ValueError, KeyError, TypeError, UnicodeDecodeError) as e:
+        raise ValueError(
+            f"{str(metadata)!r} is not a policy description (JSON with config.control_period: "
+            f"{type(e).__name__} {e}); pass a `roboctl train --out` folder"
+        ) from None
 
 
 def _assignment(item: str, option: str, *, numeric: bool) -> tuple[str, Any]:

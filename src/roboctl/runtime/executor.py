@@ -49,6 +49,7 @@ from __future__ import annotations
 import enum
 import logging
 import math
+import os
 import time
 from collections.abc import Callable, Mapping, Sequence
 from dataclasses import dataclass
@@ -926,11 +927,28 @@ def _kind_of(output: Any) -> str:
     )
 
 
+def _check_log_fits(dof: int, ticks: int) -> None:
+    """Refuse, before allocating it, a log larger than half the machine's memory (a duration
+    of 1e9 s would otherwise ask for terabytes)."""
+    series = 14 * dof + 36  # the float columns of one RunLog row (see _Recorder)
+    needed = 8.0 * series * ticks
+    try:
+        memory = float(os.sysconf("SC_PAGE_SIZE") * os.sysconf("SC_PHYS_PAGES"))
+    except (ValueError, OSError, AttributeError):  # pragma: no cover - no sysconf
+        return
+    if needed > memory / 2:
+        raise ValueError(
+            f"a log of {ticks:,} ticks needs {needed / 2**30:,.1f} GiB, more than half of this "
+            f"machine's {memory / 2**30:,.1f} GiB; shorten the run or run it without a log"
+        )
+
+
 class _Recorder:
     """The one writer of :class:`RunLog` rows: preallocated series, one row per executed
     base tick (true state where the plant is simulated, NaN otherwise)."""
 
     def __init__(self, dof: int, ticks: int, estimated: bool) -> None:
+        _check_log_fits(dof, ticks)
         nan = np.nan
         self.estimated = estimated
         self.t = np.empty(ticks)
