@@ -69,8 +69,8 @@ _AXIS_RGBA = (
     np.array([0.1, 0.3, 0.95, 1.0], np.float32),
 )
 _TARGET_RGBA = np.array([0.1, 0.85, 0.3, 0.6], np.float32)
-_PATH_DONE_RGBA = np.array([0.1, 0.6, 1.0, 1.0], np.float32)
-_PATH_TODO_RGBA = np.array([0.1, 0.6, 1.0, 0.35], np.float32)
+_PATH_BEHIND_RGBA = np.array([0.1, 0.6, 1.0, 1.0], np.float32)
+_PATH_AHEAD_RGBA = np.array([0.1, 0.6, 1.0, 0.35], np.float32)
 _SURFACE_RGBA = np.array([0.3, 0.5, 0.9, 0.35], np.float32)
 _FORCE_RGBA = np.array([0.95, 0.1, 0.6, 1.0], np.float32)
 
@@ -245,7 +245,7 @@ class RenderScene:
     def _path(self, scene: mujoco.MjvScene, t: float) -> None:
         path, times = self.path, self._path_times
         for i in range(len(path) - 1):
-            rgba = _PATH_DONE_RGBA if times[i + 1] <= t else _PATH_TODO_RGBA
+            rgba = _PATH_BEHIND_RGBA if times[i + 1] <= t else _PATH_AHEAD_RGBA
             # Lines [pixels], not capsules: 120 capsules cost ~14 ms a frame in software GL.
             _connector(scene, mujoco.mjtGeom.mjGEOM_LINE, PATH_WIDTH_PX, path[i], path[i + 1], rgba)
 
