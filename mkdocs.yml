@@ -99,6 +99,7 @@ nav:
       - Rates and the real-time loop: concepts/real-time.md
       - Safety: concepts/safety.md
       - Sweeps: concepts/sweeps.md
+      - Tuning: tuning.md
   - API reference:
       - Overview: api/index.md
       - Core types, errors, CLI: api/core.md
@@ -112,4 +113,5 @@ nav:
       - Log formats: api/logs.md
       - Rendering: api/rendering.md
       - Learning: api/learning.md
+      - Batched simulation: api/batch.md
   - Changelog: changelog.md

@@ -49,8 +49,14 @@ Sections:
       ``TrajectoryLayer`` at 1 kHz, zero-order hold, servo at 1 kHz, logged) for ``--duration`` s in
       simulated time and in real time (BUSY_WAIT): its tick cost from the timing statistics
       (wake-up to the end of the plant step, logging included), p50/p99, and the engine's
-      overhead per tick = tick − sample − law − step, at p50 and at p99 (target ≤ 10 µs p50;
-      percentiles do not add, so the p99 one, tick p99 minus the parts' p99s, is indicative);
+      overhead per tick = tick − sample − law − step, at p50 and at p99, twice: with the
+      parts timed alone (above), and with the parts as they ran in that same run — the motion
+      and servo layers' compute times from the executor's statistics, the plant step timed by
+      a wrapper (:class:`TimedStep`, whose own call counts as overhead). The in-run figure is
+      the one held to the target (≤ 10 µs p50): inside the loop every part runs slower than
+      alone in a tight loop (caches shared with the rest of the tick; in real time, with a
+      busy-wait between ticks), and charging that to the engine overstates it. Percentiles do
+      not add, so the p99 ones (tick p99 minus the parts' p99s) are indicative;
     * PD + gravity (``PDGains.critically_damped(model, natural_frequency=20.0)``) at 10 kHz
       on the MuJoCo plant at a 0.1 ms step, motion layer at 500 Hz handed over linearly with
       ``lead_s`` = 2 ms, for ``--rt-duration`` s with BUSY_WAIT pacing, no log: deadline
@@ -88,6 +94,7 @@ from rich.console import Console
 from rich.table import Table
 
 from _timing import CALLS, per_call_us
+from roboctl._validation import ArrayLike
 from roboctl.controllers import (
     ComputedTorqueController,
     PDGains,
@@ -113,7 +120,7 @@ from roboctl.runtime.executor import (
 from roboctl.runtime.pacing import PacingStrategy, RealTimeOptions, real_time_process
 from roboctl.runtime.timing import LayerTiming
 from roboctl.trajectories.trajectory import Trajectory
-from roboctl.types import JointReference, RobotState
+from roboctl.types import JointReference, RobotState, SensorReading
 
 #: Rate [Hz] of the 1 kHz loops and of the 10 kHz servo.
 RATE_1KHZ = 1000.0
@@ -313,18 +320,58 @@ def real_time_executor(
     )
 
 
-def tick_overhead(result: ExecutorResult, costs: Mapping[str, float | None]) -> Figures:
-    """Tick cost from the executor's statistics, and what is left of it after the work."""
-    overall = result.timing.overall
+class TimedStep:
+    """``plant.step`` with the duration of each call recorded, for one run: what the step
+    costs inside the engine's loop (caches shared with the rest of the tick), which a step
+    timed alone understates. The wrapper's own call is outside what it times, so it counts as
+    engine overhead, not as step."""
+
+    def __init__(self, plant: MujocoPlant) -> None:
+        self.plant = plant
+        self.ns: list[int] = []
+
+    def __enter__(self) -> TimedStep:
+        step, record, clock = self.plant.step, self.ns.append, time.perf_counter_ns
+
+        def timed(tau: ArrayLike, substeps: int = 1) -> SensorReading:
+            start = clock()
+            reading = step(tau, substeps)
+            record(clock() - start)
+            return reading
+
+        self.plant.step = timed  # type: ignore[method-assign]  # the engine binds the instance's
+        return self
+
+    def __exit__(self, *_: object) -> None:
+        delattr(self.plant, "step")
+
+    def us(self, percentile: float) -> float:
+        """A percentile [µs] of the recorded step durations."""
+        return float(np.percentile(self.ns, percentile) / 1e3)
+
+
+def tick_overhead(
+    result: ExecutorResult, costs: Mapping[str, float | None], step: TimedStep
+) -> Figures:
+    """Tick cost from the executor's statistics, and what is left of it after the work: with
+    the parts' costs measured alone (``costs``), and with the costs they had in this run (the
+    layers' compute times from the executor's statistics, the step's from ``step``)."""
+    timing = result.timing
+    overall = timing.overall
+    motion, servo = timing.layer("motion"), timing.layer("servo")
     figures: Figures = {
         "tick_us_p50": overall.compute_us_p50,
         "tick_us_p99": overall.compute_us_p99,
-        "motion_us_p50": result.timing.layer("motion").compute_us_p50,
-        "servo_us_p50": result.timing.layer("servo").compute_us_p50,
+        "motion_us_p50": motion.compute_us_p50,
+        "servo_us_p50": servo.compute_us_p50,
+        "step_us_p50_in_run": step.us(50),
     }
-    for p in ("p50", "p99"):
+    for p, q in (("p50", 50), ("p99", 99)):
+        tick = getattr(overall, f"compute_us_{p}")
         work = sum(float(costs[f"{name}_us_{p}"] or 0.0) for name in ("sample", "law", "step"))
-        figures[f"overhead_us_{p}"] = getattr(overall, f"compute_us_{p}") - work
+        figures[f"overhead_us_{p}"] = tick - work
+        in_run = getattr(motion, f"compute_us_{p}") + getattr(servo, f"compute_us_{p}")
+        figures[f"overhead_us_{p}_in_run"] = tick - in_run - step.us(q)
     return figures
 
 
@@ -442,14 +489,18 @@ def run_all(args: argparse.Namespace) -> dict[str, object]:
             description, plant, controller, trajectory, q_log, v_log, tau_log, calls
         )
         add("b_per_call_us", costs)
-        simulated = overhead_executor.run(duration, q0=model.home, record_log=True)
-        tick = tick_overhead(simulated, costs)
+        with TimedStep(plant) as step:
+            simulated = overhead_executor.run(duration, q0=model.home, record_log=True)
+        tick = tick_overhead(simulated, costs, step)
         add("b_tick_simulated", tick)
         # Medians per tick too: the means above carry every preemption of a loaded machine.
         ratios["speed_engine_over_raw_p50"] = _ratio(raw["tick_us_p50"], tick["tick_us_p50"])
         add("a_ratios", ratios)
-        paced = overhead_executor.run(duration, q0=model.home, real_time=real_time, record_log=True)
-        add("b_tick_real_time", tick_overhead(paced, costs))
+        with TimedStep(plant) as step:
+            paced = overhead_executor.run(
+                duration, q0=model.home, real_time=real_time, record_log=True
+            )
+        add("b_tick_real_time", tick_overhead(paced, costs, step))
         result = servo_10khz.run(rt_duration, q0=model.home, real_time=real_time, record_log=False)
         add("b_pd_gravity_10khz", deadline_figures(result))
         add("b_bare_loop_10khz", bare_busy_wait(RATE_10KHZ, rt_duration))
@@ -568,23 +619,30 @@ def print_tables(result: Mapping[str, object], args: argparse.Namespace) -> None
 
     table = Table(
         title="(b) executor tick, configured as simulate (1 kHz motion + servo, logged); "
-        "overhead = tick − sample − law − step"
+        "overhead = tick − sample − law − step, with the parts timed alone (above) and as they "
+        "ran in this run (motion, servo, step in run)"
     )
     for column in ("run", "tick p50 [µs]", "tick p99 [µs]", "motion p50 [µs]", "servo p50 [µs]",
-                   "overhead p50 [µs]", "overhead p99 [µs]"):  # fmt: skip
+                   "step in run p50 [µs]", "overhead p50 [µs] parts alone",
+                   "overhead p99 [µs] parts alone", "overhead p50 [µs] in run",
+                   "overhead p99 [µs] in run"):  # fmt: skip
         table.add_column(column, justify="right")
     for name, label in (("b_tick_simulated", "simulated time"),
                         ("b_tick_real_time", "real time")):  # fmt: skip
         row: Figures = result[name]  # type: ignore[assignment]
         table.add_row(label, *(_fmt(row[key]) for key in (
-            "tick_us_p50", "tick_us_p99", "motion_us_p50", "servo_us_p50", "overhead_us_p50",
-            "overhead_us_p99")))  # fmt: skip
+            "tick_us_p50", "tick_us_p99", "motion_us_p50", "servo_us_p50", "step_us_p50_in_run",
+            "overhead_us_p50", "overhead_us_p99", "overhead_us_p50_in_run",
+            "overhead_us_p99_in_run")))  # fmt: skip
     console.print(table)
     for name, label in (("b_tick_simulated", "simulated"), ("b_tick_real_time", "real time")):
-        overhead = result[name]["overhead_us_p50"]  # type: ignore[index]
+        figures: Figures = result[name]  # type: ignore[assignment]
+        alone, in_run = figures["overhead_us_p50"], figures["overhead_us_p50_in_run"]
+        met = in_run is not None and in_run <= TARGET_OVERHEAD_US
         console.print(
-            f"overhead p50 ({label}): {_fmt(overhead)} µs (target ≤ {TARGET_OVERHEAD_US:g} µs: "
-            f"{_verdict(overhead <= TARGET_OVERHEAD_US)})"
+            f"overhead p50 ({label}): {_fmt(in_run)} µs in run (target ≤ "
+            f"{TARGET_OVERHEAD_US:g} µs: {_verdict(met)}); {_fmt(alone)} µs against the parts "
+            "timed alone"
         )
 
     table = Table(

@@ -105,9 +105,10 @@ def test_controllers_never_import_plants_or_mujoco():
 
 def test_mujoco_is_imported_only_under_plants():
     # ... and under rendering, which draws the plant's MuJoCo model (it sits above the
-    # engine, whose real-time mode paces the viewer, so it cannot live under plants).
+    # engine, whose real-time mode paces the viewer, so it cannot live under plants), and
+    # under batch, whose batched plant steps many MuJoCo worlds with MuJoCo's own pool.
     for path in (ROOT / "src" / "roboctl").rglob("*.py"):
-        if "plants" in path.parts or "rendering" in path.parts:
+        if {"plants", "rendering", "batch"} & set(path.parts):
             continue
         assert not re.search(r"^\s*(from|import)\s+mujoco", path.read_text(), re.M), path
 

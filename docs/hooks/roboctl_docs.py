@@ -293,6 +293,7 @@ API_PAGES: dict[str, tuple[str, tuple[str, ...]]] = {
     "logs": ("Log formats (MCAP, rosbag2, CSV)", ("logs",)),
     "rendering": ("Rendering (video, viewer)", ("rendering",)),
     "learning": ("Learning (optional `rl` extra)", ("learning",)),
+    "batch": ("Batched simulation", ("batch",)),
 }
 API_INTRO = """# API reference
 

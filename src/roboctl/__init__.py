@@ -14,29 +14,34 @@ The ten-line tour::
     print(summarize(log, model).to_dict())
 """
 
-from roboctl.controllers import Capability, Controller, PDGains, PDGravityController
-from roboctl.errors import (
-    DimensionMismatch,
-    InvalidGains,
-    NonFiniteValue,
-    RoboctlError,
-    RobotDescriptionError,
-    SimulationDiverged,
-    UnknownName,
-)
-from roboctl.experiments import Metrics, Setup, build_setup, summarize
-from roboctl.models import Payload, RobotDescription, RobotModel, load_robot, robot_description
-from roboctl.plants import JointSensors, MujocoPlant, Plant, RigidBodyPlant
-from roboctl.runtime import RunLog, simulate
-from roboctl.trajectories import QuinticTrajectory, Setpoint, Trajectory
-from roboctl.types import (
-    JointReference,
-    Reference,
-    RobotState,
-    SensorReading,
-    TaskReference,
-    TorqueCommand,
-)
+from typing import TYPE_CHECKING
+
+from roboctl._lazy import lazy_exports
+
+if TYPE_CHECKING:
+    from roboctl.controllers import Capability, Controller, PDGains, PDGravityController
+    from roboctl.errors import (
+        DimensionMismatch,
+        InvalidGains,
+        NonFiniteValue,
+        RoboctlError,
+        RobotDescriptionError,
+        SimulationDiverged,
+        UnknownName,
+    )
+    from roboctl.experiments import Metrics, Setup, build_setup, summarize
+    from roboctl.models import Payload, RobotDescription, RobotModel, load_robot, robot_description
+    from roboctl.plants import JointSensors, MujocoPlant, Plant, RigidBodyPlant
+    from roboctl.runtime import RunLog, simulate
+    from roboctl.trajectories import QuinticTrajectory, Setpoint, Trajectory
+    from roboctl.types import (
+        JointReference,
+        Reference,
+        RobotState,
+        SensorReading,
+        TaskReference,
+        TorqueCommand,
+    )
 
 __version__ = "0.1.0"
 
@@ -77,3 +82,5 @@ __all__ = [
     "simulate",
     "summarize",
 ]
+
+lazy_exports(__name__, __file__)

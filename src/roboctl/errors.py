@@ -8,9 +8,11 @@ callers that catch the builtin keep working. Messages say what was wrong and how
 from __future__ import annotations
 
 from collections.abc import Iterable
+from typing import TYPE_CHECKING
 
-import numpy as np
-from numpy.typing import NDArray
+if TYPE_CHECKING:
+    import numpy as np
+    from numpy.typing import NDArray
 
 
 class RoboctlError(Exception):
@@ -74,6 +76,8 @@ class NonFiniteValue(RoboctlError, ValueError):
     """
 
     def __init__(self, name: str, value: NDArray[np.float64]) -> None:
+        import numpy as np  # not at the top: the command line imports this module
+
         self.name = name
         self.indices = tuple(int(i) for i in np.flatnonzero(~np.isfinite(value)))
         super().__init__(
@@ -108,6 +112,8 @@ class SimulationDiverged(RoboctlError):
     def __init__(
         self, reason: str, t: float, q: NDArray[np.float64], v: NDArray[np.float64]
     ) -> None:
+        import numpy as np  # not at the top: the command line imports this module
+
         self.t = t
         self.q = np.array(q, dtype=float)
         self.v = np.array(v, dtype=float)

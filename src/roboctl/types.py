@@ -11,11 +11,13 @@ budget. Use ``value._replace(field=...)`` for a modified copy.
 
 from __future__ import annotations
 
-from typing import NamedTuple
+from typing import TYPE_CHECKING, NamedTuple
 
 import numpy as np
-import pinocchio as pin
 from numpy.typing import NDArray
+
+if TYPE_CHECKING:
+    import pinocchio as pin  # annotations only: the command line imports this module
 
 FloatArray = NDArray[np.float64]
 

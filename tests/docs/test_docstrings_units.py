@@ -28,7 +28,9 @@ import typing
 
 import roboctl
 
-PACKAGES = ("controllers", "models", "plants", "estimators", "trajectories", "rendering")
+PACKAGES = (
+    "controllers", "models", "plants", "estimators", "trajectories", "rendering", "batch",
+)  # fmt: skip
 
 #: A bracketed unit such as [rad], [N·m], [1/s], [kg·m²], [-], or the word "dimensionless".
 UNIT = re.compile(
@@ -197,12 +199,13 @@ def test_unit_pattern_accepts_units_and_rejects_prose():
 
 def test_every_public_roboctl_module_is_covered_or_exempt():
     # A new physics-facing subpackage must be added to PACKAGES (the rest of roboctl —
-    # runtime, experiments, learning — is checked for docstrings by tests/test_project.py).
+    # runtime, experiments, learning, the CLI — is checked for docstrings by
+    # tests/test_project.py).
     subpackages = {
         info.name.split(".")[1]
         for info in pkgutil.iter_modules(roboctl.__path__, "roboctl.")
         if info.ispkg and not info.name.split(".")[1].startswith("_")
     }
-    assert subpackages - set(PACKAGES) <= {"runtime", "experiments", "learning", "logs"}, (
+    assert subpackages - set(PACKAGES) <= {"runtime", "experiments", "learning", "logs", "cli"}, (
         subpackages
     )

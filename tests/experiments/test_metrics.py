@@ -424,6 +424,19 @@ def test_limit_violations_are_counted_per_tick(panda_model):
     assert (m.position_limit_ticks, m.velocity_limit_ticks, m.torque_limit_ticks) == (2, 1, 2)
 
 
+def test_torque_limit_fraction_is_each_joints_own(panda_model):
+    # The Panda's wrist joints are limited to 12 N·m, its shoulder to 87 N·m: 10 N·m on a
+    # wrist joint is 83 % of its limit, 60 N·m on the shoulder 69 %; the metric is the
+    # larger fraction, not the larger torque.
+    limits = panda_model.limits.torque_max
+    tau = np.zeros((3, 7))
+    tau[0, 0], tau[1, 6] = -60.0, 10.0
+    log = synthetic_log(np.arange(3) * 1e-3, np.tile(panda_model.home, (3, 1)), tau_applied=tau)
+    m = summarize(log, panda_model)
+    assert m.max_torque_limit_fraction == pytest.approx(10.0 / limits[6], rel=1e-12)
+    assert m.max_abs_torque_nm == 60.0
+
+
 # --- timing and the run -----------------------------------------------------------------------
 
 
@@ -485,7 +498,10 @@ def test_run_length_rate_and_learning_trial_from_the_log():
 
 #: Unit tokens a metric name may carry, and the names that are counts, flags or ratios.
 UNITS = {"rad", "s", "s2", "percent", "mm", "deg", "n", "nm", "j", "ticks", "us"}
-DIMENSIONLESS = {"compute_exceeds_period", "steps", "realtime_factor", "learning_trials"}
+DIMENSIONLESS = {
+    "compute_exceeds_period", "steps", "realtime_factor", "learning_trials",
+    "max_torque_limit_fraction",
+}  # fmt: skip
 
 
 def test_every_metric_names_its_unit():

@@ -7,7 +7,7 @@ from pathlib import Path
 import numpy as np
 import pytest
 
-from roboctl.cli import _parser
+from roboctl.cli.parser import build_parser as _parser
 from roboctl.experiments.scenario import (
     CLI_FIELDS,
     Scenario,
@@ -115,9 +115,10 @@ def test_every_run_flag_maps_to_a_scenario_field():
         for action in _parser()._actions
         if getattr(action, "choices", None) and "run" in action.choices
     )
-    # Where the results go and how the run is watched are not part of the run it describes.
+    # Where the results go and how the run is watched are not part of the run it describes;
+    # nor is trusting a policy's code, which a scenario file must never be able to grant.
     flags = {a.dest for a in run._actions if a.option_strings} - {
-        "help", "settings", "json", "log", "out", "viewer",
+        "help", "settings", "json", "log", "out", "viewer", "trust_policy_code",
     }  # fmt: skip
     assert flags == set(CLI_FIELDS)
     defaults = Scenario()

@@ -70,6 +70,11 @@ TABLE: dict[str, list[tuple[dict[str, Any], Any, Does]]] = {
     "robot.dh": [(JOINT, PANDA_DH.to_dict(), C), (LINE, PANDA_DH.to_dict(), C)],
     "robot.collision": [(JOINT, "meshes", R), (LINE, "meshes", R)],
     "duration": [(JOINT, 1.2, C), (LINE, 0.2, C)],
+    # Gains far too stiff: the safety layer trips and holds; without it the law runs on.
+    "safety": [
+        ({**JOINT, "controller.gains.kp": 1e6}, False, C),
+        ({**LINE, "controller.gains.nullspace_stiffness": 1e6}, False, C),
+    ],
     "seed": [({**JOINT, **NOISY}, 7, C), ({**LINE, **NOISY}, 7, C)],
     "plant.kind": [(JOINT, "rigid", C), (LINE, "rigid", C), (PRESS, "rigid", R)],
     "plant.timestep": [(JOINT, 5e-4, C), (LINE, 5e-4, C)],

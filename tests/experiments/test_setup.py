@@ -18,7 +18,13 @@ from roboctl.experiments.advise import advise
 from roboctl.experiments.metrics import summarize
 from roboctl.experiments.registry import CONTROLLERS
 from roboctl.experiments.scenario import JointTrajectoryKind, Scenario, ScenarioError, run_scenario
-from roboctl.experiments.setup import Setup, build_plant, build_setup, joint_trajectory
+from roboctl.experiments.setup import (
+    Setup,
+    build_plant,
+    build_setup,
+    joint_target,
+    joint_trajectory,
+)
 from roboctl.experiments.sweep_backends import execute_point
 from roboctl.experiments.sweep_point import SweepPoint
 from roboctl.models import robot_description
@@ -141,7 +147,14 @@ def test_the_metric_names_are_one_vocabulary(tmp_path, capsys):
     overrides = {"duration": 1.0}
     scenario = Scenario().with_overrides(overrides)
     assert main(["run", "--duration", "1.0", "--json", "--out", str(tmp_path)]) == 0
-    from_run = set(json.loads(capsys.readouterr().out))
+    printed = json.loads(capsys.readouterr().out)
+    # Beside the metrics, run --json carries the run's safety record (trips, brakes): a
+    # record of what happened, not a metric.
+    assert printed.pop("safety") == {
+        "enabled": True, "trips": [], "brakes_engaged_at_s": None,
+        "torque_saturation_warning": None,
+    }  # fmt: skip
+    from_run = set(printed)
     from_file = json.loads((tmp_path / "metrics.json").read_text())
     (from_report,) = (set(m) for m in from_file.values())
     log = RunLog.load(next(tmp_path.glob("*.npz")))
@@ -177,3 +190,26 @@ def test_a_setting_the_robot_cannot_honour_is_one_line_naming_the_field():
     assert line.startswith("controller.gains.kp:")
     with pytest.raises(ScenarioError, match=r"^robot: "):
         build_setup(Scenario().with_overrides({"robot": "no/such/robot.xml"}))
+
+
+def test_a_step_starts_at_home_and_holds_the_target():
+    # The classic step response: on the exact model, computed torque's error decays as
+    # e'' + kd e' + kp e = 0 from e(0) = target − home, e'(0) = 0 — critically damped by
+    # default, so it never overshoots and has settled well within the run.
+    scenario = Scenario().with_overrides(
+        {
+            "robot": "planar2",
+            "reference.trajectory": "step",
+            "controller.name": "computed_torque",
+            "plant.kind": "rigid",
+            "duration": 1.0,
+        }
+    )
+    setup = build_setup(scenario)
+    model = setup.model
+    assert np.array_equal(setup.start, model.home)
+    for t in (0.0, 0.5):
+        assert np.array_equal(setup.trajectory.sample(t).q, joint_target(model))
+    metrics = run_scenario(scenario).metrics
+    assert metrics["overshoot_percent"] < 1e-6
+    assert metrics["final_joint_error_rad"] < 1e-6

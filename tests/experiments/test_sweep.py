@@ -406,6 +406,8 @@ def finished_sweep(tmp_path: Path) -> tuple[Sweep, Path]:
     )
     out = tmp_path / "out"
     out.mkdir()
+    # As a real sweep leaves it: its definition first, then one record per finished run.
+    (out / MANIFEST_FILE).write_text(json.dumps(sweep.to_dict()))
     with SweepResultsFile(out / RESULTS_FILE) as store:
         for p in sweep.points:
             store.append(RunRecord(p.run_id, p.overrides, {"rms_joint_error_rad": p.position}))

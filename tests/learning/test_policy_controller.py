@@ -16,6 +16,7 @@ from roboctl.learning import (
     train,
 )
 from roboctl.learning.numpy_actor import NumpyActor
+from roboctl.learning.policy_file import PolicyCodeRefused, PolicyFileError
 from roboctl.models import load_robot, robot_description
 from roboctl.runtime import simulate
 from roboctl.trajectories import SinusoidTrajectory
@@ -49,12 +50,24 @@ def test_policy_controller_runs_in_simulate(trained):
     assert log.metadata["controller"] == "PolicyController"
 
 
-def test_load_accepts_the_folder_or_the_archive_and_rejects_a_missing_one(trained, tmp_path):
-    by_folder = PolicyController.load(trained)
-    by_archive = PolicyController.load(trained / "policy.zip")
-    assert by_folder.config == by_archive.config
-    with pytest.raises(FileNotFoundError, match=r"policy\.zip"):
+def test_train_writes_data_that_acts_as_the_trained_archive(trained, rng):
+    # What `roboctl run` loads (policy.json + policy.npz, no torch) against what
+    # stable-baselines3 itself restores from the archive train also wrote.
+    assert {"policy.json", "policy.npz", "policy.zip"} <= {p.name for p in trained.iterdir()}
+    data = PolicyController.load(trained)
+    archive = PolicyController.load(trained / "policy.zip", trust_policy_code=True)
+    assert data.config == archive.config
+    for _ in range(10):
+        observation = rng.uniform(-3, 3, 12).astype(np.float32)
+        # Both are the same float64 NumPy network on the same weights: bit for bit equal.
+        np.testing.assert_array_equal(data.actor(observation), archive.actor(observation))
+
+
+def test_load_refuses_a_missing_policy_and_an_untrusted_archive(trained, tmp_path):
+    with pytest.raises(PolicyFileError, match=r"no policy\.json in"):
         PolicyController.load(tmp_path)
+    with pytest.raises(PolicyCodeRefused, match="--trust-policy-code"):
+        PolicyController.load(trained / "policy.zip")
 
 
 @pytest.mark.parametrize("algorithm", list(Algorithm))

@@ -117,10 +117,12 @@ def test_computed_torque_tracks_the_joint_move_within_a_milliradian(name):
 @pytest.mark.parametrize("name", CORPUS)
 def test_osc_tracks_the_line_within_a_millimetre(name):
     # Khatib's law on the exact model decouples the tool: its error obeys the same linear,
-    # critically damped equation as above (the 15 cm line over 1 s starts at rest).
-    metrics = run_scenario(
-        scenario(name, **{"controller.name": "osc", "reference.task": "line", "duration": 2.0})
-    ).metrics
+    # critically damped equation as above (the 15 cm line over 1 s starts at rest). The claim
+    # is the law's, so it runs without the safety layer: on the Kinova and the SO-100 the line
+    # asks one joint for a few tenths of a percent more than its velocity limit, which the
+    # layer rightly stops (tests/runtime/test_fault_matrix.py checks the layer).
+    settings = {"controller.name": "osc", "reference.task": "line", "duration": 2.0}
+    metrics = run_scenario(scenario(name, **settings, safety=False)).metrics
     assert metrics["max_tool_position_error_mm"] < 1.0
     if description(name).dof >= 6:
         assert metrics["max_tool_orientation_error_deg"] < np.rad2deg(1e-3)

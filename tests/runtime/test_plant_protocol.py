@@ -12,6 +12,7 @@ from roboctl.plants import MujocoPlant, RigidBodyPlant
 from roboctl.plants.plant import Plant, SimulatedPlant
 from roboctl.runtime import RunLog, control_loop
 from roboctl.runtime.safety import SafetyController
+from roboctl.runtime.safety_limits import SafetyLimits
 from roboctl.runtime.udp_link import UdpRobotLink
 from roboctl.trajectories import QuinticTrajectory
 
@@ -28,8 +29,11 @@ def test_simulators_are_simulated_plants():
 
 
 def guarded() -> SafetyController:
+    # The stale-sensor watchdog as run_remote sets it for the link (20 ticks): a loaded
+    # machine may stall the server for a few ticks, which is no fault of the law's.
     inner = ComputedTorqueController(PANDA, ComputedTorqueController.default_gains(PANDA))
-    return SafetyController(inner, PANDA)
+    limits = SafetyLimits.from_model(PANDA, stale_sensor_ticks=20)
+    return SafetyController(inner, PANDA, limits=limits)
 
 
 def run(plant: Plant, controller: SafetyController, trajectory, duration: float) -> RunLog:

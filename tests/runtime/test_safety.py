@@ -13,9 +13,13 @@ import pytest
 from roboctl.capability import Capability
 from roboctl.controllers import PDGains, PDGravityController
 from roboctl.errors import DimensionMismatch, NonFiniteValue
+from roboctl.experiments.realtime import real_time_setup
 from roboctl.experiments.registry import CONTROLLERS, build_controller
+from roboctl.experiments.scenario import Scenario
+from roboctl.experiments.setup import build_setup, saturation_warning
 from roboctl.models import load_robot, robot_description
-from roboctl.plants import MujocoPlant
+from roboctl.plants import ForceTorqueSensor, MujocoPlant
+from roboctl.plants.force_sensor import RATED_FORCE, RATED_MOMENT
 from roboctl.runtime import simulate
 from roboctl.runtime.safety import SafetyController
 from roboctl.runtime.safety_events import SafetyState, TripSource
@@ -108,11 +112,14 @@ def test_non_finite_input_or_command_trips_to_a_finite_hold(setup, where, bad):
     else:
         r = ref._replace(a=poisoned)
     tau = guarded.compute(s, r).tau
-    assert_single_trip(guarded, TripSource.NON_FINITE)
+    assert [trip.source for trip in guarded.trips] == [TripSource.NON_FINITE]
+    # A bad reading is not trusted: blind, and predicted at rest, the layer stops at once
+    # (no brakes bound here, so the hold goes on); a bad command or reference holds.
+    blind = where in ("q", "v")
+    assert guarded.mode is (SafetyState.STOPPED if blind else SafetyState.HOLDING)
     assert np.isfinite(tau).all()
-    # The hold keeps the last finite q and drops a non-finite velocity's damping term.
-    v = s.v if np.isfinite(s.v).all() else np.zeros(7)
-    target = hold_torque(guarded, state.q, v)
+    # Either way it holds the last good reading: home, at rest.
+    target = hold_torque(guarded, state.q, np.zeros(7))
     step = guarded.limits.torque_rate_max * guarded.control_period
     assert np.all(np.abs(tau - target) <= np.maximum(step, 0.0) + 1e-9)
 
@@ -169,8 +176,53 @@ def test_force_torque_spike_trips_for_a_force_controller(panda):
     assert np.isfinite(tau).all()
 
 
-def test_sensor_dropout_holds_then_stops_at_zero_torque(setup):
+class FakeBrakes:
+    """Brakes that only count what the layer asks of them."""
+
+    def __init__(self) -> None:
+        self.brakes_engaged = False
+        self.engaged = self.released = 0
+
+    def engage_brakes(self) -> None:
+        self.brakes_engaged, self.engaged = True, self.engaged + 1
+
+    def release_brakes(self) -> None:
+        self.brakes_engaged, self.released = False, self.released + 1
+
+
+@pytest.mark.parametrize("brakes", [True, False])
+def test_a_trip_holds_then_stops_on_the_brakes_or_keeps_holding_without(setup, brakes):
     model, inner, guarded, state, ref = setup
+    fake = FakeBrakes() if brakes else None
+    guarded.bind_brakes(fake)
+    inner.tau = model.gravity(state.q)
+    v = np.full(7, 0.1)  # moving: the hold damps it
+    inner.fault = RuntimeError("once")
+    guarded.compute(at(state, 1, v=v), ref)
+    assert_single_trip(guarded, TripSource.CONTROLLER)
+    # Fresh readings: the hold acts on them, τ = g(q) − D q̇.
+    tau = guarded.compute(at(state, 2, v=v), ref).tau
+    step = guarded.limits.torque_rate_max * guarded.control_period
+    assert np.all(np.abs(tau - hold_torque(guarded, state.q, v)) <= step + 1e-9)
+    # hold_ticks = 20: the 21st tick of hold stops.
+    taus = [guarded.compute(at(state, k), ref).tau for k in range(3, 300)]
+    assert guarded.mode is SafetyState.STOPPED
+    if fake is not None:  # the brakes hold the arm: the torque ramps to zero at the rate limit
+        assert fake.engaged == 1
+        assert guarded.brakes_engaged_tick == 20
+        np.testing.assert_array_equal(taus[-1], np.zeros(7))
+        assert np.all(np.abs(np.diff(taus, axis=0)) <= step + 1e-9)
+        guarded.recover()  # re-arming lets go of the brakes
+        assert fake.released == 1
+        assert guarded.brakes_engaged_tick is None
+    else:  # zero torque would drop the arm: the hold goes on
+        np.testing.assert_allclose(taus[-1], model.gravity(state.q))
+
+
+def test_stale_sensor_at_rest_holds_by_gravity_and_brakes_at_once(setup):
+    model, inner, guarded, state, ref = setup
+    fake = FakeBrakes()
+    guarded.bind_brakes(fake)
     inner.tau = model.gravity(state.q)
     frozen = at(state, 1)
     guarded.compute(frozen, ref)
@@ -178,16 +230,38 @@ def test_sensor_dropout_holds_then_stops_at_zero_torque(setup):
     for _ in range(2):
         guarded.compute(frozen, ref)
         assert guarded.mode is SafetyState.ARMED
-    guarded.compute(frozen, ref)
-    assert_single_trip(guarded, TripSource.SENSOR_WATCHDOG)
-    # At rest the hold is pure gravity compensation, the torque the arm was getting.
-    np.testing.assert_allclose(guarded.compute(frozen, ref).tau, model.gravity(state.q))
-    # hold_ticks = 20: the 21st tick of hold stops; zero torque is reached at the rate limit.
-    taus = [guarded.compute(frozen, ref).tau for _ in range(200)]
+    tau = guarded.compute(frozen, ref).tau
+    assert [trip.source for trip in guarded.trips] == [TripSource.SENSOR_WATCHDOG]
+    # Blind, and the predicted arm at rest (below brake_speed): brakes at once; the torque
+    # ramps down at the rate limit from the gravity compensation the arm was getting.
     assert guarded.mode is SafetyState.STOPPED
-    np.testing.assert_array_equal(taus[-1], np.zeros(7))
+    assert fake.engaged == 1
+    g = model.gravity(state.q)
     step = guarded.limits.torque_rate_max * guarded.control_period
-    assert np.all(np.abs(np.diff(taus, axis=0)) <= step + 1e-9)
+    np.testing.assert_allclose(tau, np.sign(g) * np.maximum(np.abs(g) - step, 0.0), atol=1e-12)
+
+
+def test_stale_sensor_while_moving_damps_the_predicted_not_the_frozen_velocity(setup):
+    """Damping on a frozen 0.5 rad/s pushes with a constant −D·0.5 for ever; the hold
+    dead-reckons instead, so its damping torque decays with the arm's predicted speed."""
+    model, inner, guarded, state, ref = setup
+    v = np.full(7, 0.5)
+    inner.tau = model.gravity(state.q)
+    frozen = at(state, 1, v=v)
+    for _ in range(4):
+        guarded.compute(frozen, ref)
+    assert guarded.mode is SafetyState.HOLDING
+    limits = dataclasses.replace(guarded.limits, torque_rate_max=np.inf)
+    damping = []
+    for _ in range(15):  # hold_ticks = 20 stops it before a blind hold could
+        tau = guarded.compute(frozen, ref).tau
+        hold_q = guarded._hold_q  # the predicted state the hold acts on
+        damping.append(model.gravity(hold_q) - tau)
+    damping = np.array(damping)
+    # The damping term D q̂̇ starts at the frozen velocity's and shrinks tick by tick.
+    assert np.all(damping[0] > 0)
+    assert np.all(np.linalg.norm(np.diff(damping, axis=0), axis=1) > 0)
+    assert np.linalg.norm(damping[-1]) < np.linalg.norm(limits.hold_damping * v)
 
 
 def test_no_automatic_rearming_only_recover(setup):
@@ -415,3 +489,71 @@ def test_wrapped_controller_conforms_on_an_unlimited_robot(rng):
     guarded = SafetyController(build_controller("pd_gravity", model).controller, model)
     check_controller(guarded, model, rng)
     assert guarded.trips == ()
+
+
+# ------------------------------------------------------------------ every entry is guarded
+
+
+def test_every_setup_is_guarded_by_default_and_the_log_says_whether(caplog):
+    scenario = Scenario.from_dict({"robot": "panda", "duration": 1.0})
+    setup = build_setup(scenario)
+    assert isinstance(setup.controller, SafetyController)
+    guarded = setup.run().log
+    assert guarded.metadata["safety"] is True
+    assert guarded.metadata["safety_trips"] == []
+    bare_setup = build_setup(scenario, safety=False)
+    assert not isinstance(bare_setup.controller, SafetyController)
+    bare = bare_setup.run().log
+    assert bare.metadata["safety"] is False
+    # A run that never trips is the bare run, torque for torque: the default limits (the
+    # Panda's, rate limit included) never bind on the default move.
+    np.testing.assert_array_equal(guarded.tau, bare.tau)
+    np.testing.assert_array_equal(guarded.q, bare.q)
+
+
+def test_a_law_that_learns_over_trials_learns_behind_the_layer():
+    scenario = Scenario.from_dict(
+        {"robot": "panda", "duration": 1.0, "controller": {"name": "ilc", "trials": 3}}
+    )
+    setup = build_setup(scenario)
+    assert isinstance(setup.controller, SafetyController)
+    result = setup.run()
+    assert len(result.trial_logs) == 3
+    assert all(log.metadata["safety"] and not log.metadata["safety_trips"]
+               for log in result.trial_logs)  # fmt: skip
+    rms = [float(np.sqrt(np.mean(log.joint_error**2))) for log in result.trial_logs]
+    assert rms[-1] < rms[0]  # the trials still drive the learner inside the layer
+
+
+def test_the_ft_bound_is_the_sensors_rated_range_by_default(panda):
+    assert SafetyLimits.from_model(panda).force_max == RATED_FORCE
+    assert SafetyLimits.from_model(panda).moment_max == RATED_MOMENT
+    sensor = ForceTorqueSensor(rated_force=100.0, rated_moment=5.0)
+    limits = SafetyLimits.from_model(panda, force_sensor=sensor)
+    assert (limits.force_max, limits.moment_max) == (100.0, 5.0)
+    assert SafetyLimits.from_model(panda, force_sensor=sensor, force_max=50.0).force_max == 50.0
+    with pytest.raises(ValueError, match="rated_force must be a positive number"):
+        ForceTorqueSensor(rated_force=math.inf)
+
+
+def test_rt_times_the_law_against_its_period():
+    setup = real_time_setup("panda", "pd_gravity", rate_hz=500.0, duration_s=1.0)
+    assert isinstance(setup.controller, SafetyController)
+    assert setup.controller.limits.compute_deadline == pytest.approx(1 / 500.0)
+
+
+def test_a_gain_that_pins_the_torque_at_its_limit_is_reported(caplog):
+    scenario = Scenario.from_dict(
+        {"robot": "panda", "duration": 1.0,
+         "controller": {"name": "pd_gravity", "gains": {"kp": 1e12}}}
+    )  # fmt: skip
+    # Unguarded (behind the layer the arm trips its velocity limit within 0.1 s instead).
+    setup = build_setup(scenario, safety=False)
+    with caplog.at_level(logging.WARNING, logger="roboctl.experiments.setup"):
+        log = setup.run().log
+    warning = log.metadata["torque_saturation_warning"]
+    assert "torque at its limit for most of the run" in warning
+    assert "\n" not in warning
+    assert warning in caplog.text
+    calm = build_setup(Scenario.from_dict({"robot": "panda", "duration": 1.0}), safety=False)
+    assert saturation_warning(calm.run().log, calm.model, calm.name) is None

@@ -18,6 +18,7 @@ the task's own metric is recommended. Each law that does not apply is listed wit
 
 from __future__ import annotations
 
+from pathlib import Path
 from typing import Any, NamedTuple
 
 from roboctl.capability import Capability
@@ -61,11 +62,14 @@ class Advice(NamedTuple):
         rules: The rules that fired, in order.
         comparison: Every applicable law, measured and ranked by the task's metric.
         skipped: The laws that do not apply, each with its reason.
+        tuning: With ``advise --tune``, how each measured law's gains were chosen (``tuned in
+            N trials``, or why its defaults were kept); empty otherwise.
     """
 
     rules: tuple[Rule, ...]
     comparison: Comparison
     skipped: tuple[Skipped, ...] = ()
+    tuning: tuple[Skipped, ...] = ()
 
     @property
     def recommendation(self) -> str:
@@ -78,6 +82,7 @@ class Advice(NamedTuple):
             "rules": [{"fact": r.fact, "candidates": list(r.candidates)} for r in self.rules],
             **self.comparison.to_dict(),
             "skipped": [{"controller": s.controller, "reason": s.reason} for s in self.skipped],
+            "tuning": {s.controller: s.reason for s in self.tuning},
             "recommendation": self.recommendation,
         }
 
@@ -157,15 +162,45 @@ def applicable_setups(scenario: Scenario) -> tuple[list[tuple[str, Setup]], list
     return setups, skipped
 
 
-def advise(scenario: Scenario, *, progress: Progress | None = None) -> Advice:
+class TuneBudget(NamedTuple):
+    """How ``advise --tune`` tunes each law before ranking (the same budget for every law: a
+    fair comparison between laws needs each tuned equally).
+
+    Attributes:
+        out_dir: Folder of the studies, one sub-folder per law (``<out_dir>/<law>``).
+        trials: Trials per law.
+        seed: Seed of every study.
+        constraints: Constraints every law must meet (``METRIC<=BOUND``), as ``roboctl tune``
+            takes them.
+        resume: Continue studies already in ``out_dir``.
+    """
+
+    out_dir: Path
+    trials: int = 20
+    seed: int = 0
+    constraints: tuple[str, ...] = ()
+    resume: bool = False
+
+
+def advise(
+    scenario: Scenario, *, progress: Progress | None = None, tune: TuneBudget | None = None
+) -> Advice:
     """Measure every law that applies to ``scenario`` and recommend the best, with the rules
     that explain the choice and the laws left out; ``progress`` (by default silent) is told
     of each run as it begins (``"running pid"``).
 
+    With ``tune``, each law is first tuned on the scenario (nominal plant) for the ranking
+    metric under the budget's constraints (:mod:`roboctl.experiments.tune`), and ranked by
+    its tuned gains; a law whose study fails (no numeric gains, no feasible trial) is ranked
+    with its defaults, and :attr:`Advice.tuning` says so.
+
     Raises:
-        ScenarioError: If no registered law applies.
+        ScenarioError: If no registered law applies, or for a bad tuning constraint.
     """
     setups, skipped = applicable_setups(scenario)
+    tuning: list[Skipped] = []
+    if tune is not None and setups:
+        setups, tuning = _tuned_setups(scenario, setups, tune, progress or SilentProgress())
     if not setups:
         raise ScenarioError(
             ["no registered law applies to this scenario: " + "; ".join(
@@ -180,4 +215,53 @@ def advise(scenario: Scenario, *, progress: Progress | None = None) -> Advice:
     finally:
         progress.done()
     comparison = Comparison(scenario, metric, tuple(rank(entries)))
-    return Advice(select_rules(scenario), comparison, tuple(skipped))
+    return Advice(select_rules(scenario), comparison, tuple(skipped), tuple(tuning))
+
+
+def _tuned_setups(
+    scenario: Scenario, setups: list[tuple[str, Setup]], budget: TuneBudget, progress: Progress
+) -> tuple[list[tuple[str, Setup]], list[Skipped]]:
+    """Each law's setup with its tuned gains (or its defaults, with the reason)."""
+    from roboctl.experiments.tune import TuneInfeasible
+    from roboctl.experiments.tune import tune as run_study
+    from roboctl.experiments.tune_command import build_spec
+
+    metric = ranking_metric(scenario_kind(scenario))
+    tuned: list[tuple[str, Setup]] = []
+    notes: list[Skipped] = []
+    progress.start(len(setups), "tune")
+    try:
+        for name, setup in setups:
+            progress.step(f"tuning {name}")
+            law_scenario = variant(scenario, name)
+            try:
+                spec = build_spec(
+                    law_scenario,
+                    objective=metric,
+                    constraints=budget.constraints,
+                    seed=budget.seed,
+                )
+            except ScenarioError as e:
+                if any(p.startswith("tune.constraints") for p in e.problems):
+                    raise  # the user's constraint, wrong for every law alike
+                notes.append(Skipped(name, f"defaults kept: {e.problems[0]}"))
+                tuned.append((name, setup))
+                continue
+            try:
+                result = run_study(
+                    spec,
+                    out_dir=Path(budget.out_dir) / name,
+                    trials=budget.trials,
+                    resume=budget.resume,
+                )
+            except TuneInfeasible as e:
+                notes.append(Skipped(name, f"defaults kept: {str(e).splitlines()[0]}"))
+                tuned.append((name, setup))
+                continue
+            assert result.best is not None  # tune raises TuneInfeasible otherwise
+            gains = {f"controller.gains.{k}": v for k, v in result.best.gains.items()}
+            tuned.append((name, build_setup(law_scenario.with_overrides(gains))))
+            notes.append(Skipped(name, f"tuned in {len(result.trials)} trials"))
+    finally:
+        progress.done()
+    return tuned, notes

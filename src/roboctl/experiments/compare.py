@@ -97,14 +97,19 @@ def variant(scenario: Scenario, name: str) -> Scenario:
 
 
 def compare(
-    scenario: Scenario, controllers: Sequence[str], *, progress: Progress | None = None
+    scenario: Scenario,
+    controllers: Sequence[str],
+    *,
+    progress: Progress | None = None,
+    trust_policy_code: bool = False,
 ) -> Comparison:
     """Run each of ``controllers`` on ``scenario`` (same plant, reference, seed) and rank
     them by the run kind's metric (:func:`~roboctl.experiments.metrics.ranking_metric`).
 
     Every law's setup is built before any runs, so a law that does not fit fails at once.
     ``progress`` (by default silent) is told of each run as it begins: ``"running pid"``,
-    one step per law.
+    one step per law. ``trust_policy_code`` is passed to
+    :func:`~roboctl.experiments.setup.build_setup`.
 
     Raises:
         ScenarioError: Listing every law that does not fit the scenario, one per line.
@@ -115,7 +120,9 @@ def compare(
     problems: list[str] = []
     for name in controllers:
         try:
-            setups.append((name, build_setup(variant(scenario, name))))
+            setups.append(
+                (name, build_setup(variant(scenario, name), trust_policy_code=trust_policy_code))
+            )
         except ScenarioError as e:
             problems += [f"{name}: {p}" for p in e.problems]
         except RoboctlError as e:

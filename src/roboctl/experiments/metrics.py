@@ -143,6 +143,8 @@ class Metrics:
         velocity_limit_ticks: Ticks at which some ``|q̇ᵢ|`` exceeded its velocity limit.
         torque_limit_ticks: Ticks at which some commanded ``|τᵢ|`` exceeded its torque limit
             (the commanded torque: the plant clips the applied one).
+        max_torque_limit_fraction: Largest applied ``|τᵢ| / τmax,ᵢ`` over joints and ticks
+            [-] (joints without a finite limit left out): 1 means a joint at its limit.
         compute_time_us_p50: Median controller compute time per tick [µs].
         compute_time_us_p99: 99th percentile of the compute time [µs].
         compute_time_us_max: Largest compute time [µs].
@@ -186,6 +188,7 @@ class Metrics:
     position_limit_ticks: int | None = None
     velocity_limit_ticks: int | None = None
     torque_limit_ticks: int | None = None
+    max_torque_limit_fraction: float | None = None
     compute_time_us_p50: float
     compute_time_us_p99: float
     compute_time_us_max: float
@@ -242,6 +245,7 @@ METRIC_LABELS: dict[str, str] = {
     "position_limit_ticks": "beyond position limits [ticks]",
     "velocity_limit_ticks": "beyond velocity limits [ticks]",
     "torque_limit_ticks": "beyond torque limits [ticks]",
+    "max_torque_limit_fraction": "max |torque| / limit [-]",
     "compute_time_us_p50": "compute time p50 [µs]",
     "compute_time_us_p99": "compute time p99 [µs]",
     "compute_time_us_max": "compute time max [µs]",
@@ -463,14 +467,19 @@ def _torque_metrics(log: RunLog) -> dict[str, float]:
     return values
 
 
-def _limit_metrics(log: RunLog, model: RobotModel) -> dict[str, int]:
+def _limit_metrics(log: RunLog, model: RobotModel) -> dict[str, float]:
     limits = model.limits
     outside = (log.q < limits.position_min) | (log.q > limits.position_max)
-    return {
+    values: dict[str, float] = {
         "position_limit_ticks": int(outside.any(axis=1).sum()),
         "velocity_limit_ticks": int((np.abs(log.v) > limits.velocity_max).any(axis=1).sum()),
         "torque_limit_ticks": int((np.abs(log.tau) > limits.torque_max).any(axis=1).sum()),
     }
+    limited = np.isfinite(limits.torque_max)
+    if limited.any():
+        fraction = np.abs(log.tau_applied[:, limited]) / limits.torque_max[limited]
+        values["max_torque_limit_fraction"] = float(fraction.max())
+    return values
 
 
 def _timing_metrics(log: RunLog) -> dict[str, Any]:

@@ -38,8 +38,9 @@ DATA_MARGIN = 0.08
 #: Resolution of the written PNGs [dots per inch].
 DPI = 110
 
-# Typed loosely: matplotlib types rc keys as a Literal that only newer releases export.
-_STYLE: dict[Any, Any] = {
+#: Matplotlib settings every report figure is drawn with. Typed loosely: matplotlib types
+#: rc keys as a Literal that only newer releases export.
+PLOT_STYLE: dict[Any, Any] = {
     "font.size": 9,
     "axes.titlesize": 9,
     "axes.labelsize": 9,
@@ -69,7 +70,7 @@ def plot_joint_errors(runs: Mapping[str, RunLog], path: Path, *, colors: Sequenc
     figure = _per_joint(
         runs, colors, lambda log: log.joint_error * 1e3, "q_ref − q [mrad]", "Joint tracking error"
     )
-    return _save(figure, path)
+    return save_figure(figure, path)
 
 
 def plot_torques(
@@ -87,7 +88,7 @@ def plot_torques(
         colors: One colour per run, in order.
         torque_max: Torque limits [N·m] (see :func:`torque_figure`).
     """
-    return _save(torque_figure(runs, colors=colors, torque_max=torque_max), path)
+    return save_figure(torque_figure(runs, colors=colors, torque_max=torque_max), path)
 
 
 def torque_figure(
@@ -135,7 +136,7 @@ def plot_cartesian_errors(
         path: PNG to write.
         colors: One colour per run, in order.
     """
-    return _save(cartesian_error_figure(runs, colors=colors), path)
+    return save_figure(cartesian_error_figure(runs, colors=colors), path)
 
 
 def tool_position_error_mm(log: RunLog, tracking: ToolTracking) -> FloatArray:
@@ -156,7 +157,7 @@ def cartesian_error_figure(
     """Tool position error [mm] as the metrics count it (:func:`tool_position_error_mm`: in
     the surface plane while a contact normal is set) and orientation error [deg]."""
     contact = any(np.isfinite(log.task_normal).any() for log, _ in runs.values())
-    with mpl.rc_context(_STYLE):
+    with mpl.rc_context(PLOT_STYLE):
         figure = Figure(figsize=(FIGURE_WIDTH_IN, 5.0), layout="constrained")
         position_axes, angle_axes = figure.subplots(2, 1, sharex=True)
         for (name, (log, tracking)), color in zip(runs.items(), colors, strict=True):
@@ -187,7 +188,7 @@ def plot_forces(runs: Mapping[str, RunLog], path: Path, *, colors: Sequence[str]
         path: PNG to write.
         colors: One colour per run, in order.
     """
-    return _save(force_figure(runs, colors=colors), path)
+    return save_figure(force_figure(runs, colors=colors), path)
 
 
 class ForceSeries(NamedTuple):
@@ -222,7 +223,7 @@ def force_figure(runs: Mapping[str, RunLog], *, colors: Sequence[str]) -> Figure
     """Top: the normal force ``f·n`` [N] of each run, its target dashed in the same colour
     (``task_wrench_ref`` along the normal, where the reference set one). Bottom: the force
     along the surface [N]. See :class:`ForceSeries`."""
-    with mpl.rc_context(_STYLE):
+    with mpl.rc_context(PLOT_STYLE):
         figure = Figure(figsize=(FIGURE_WIDTH_IN, 5.0), layout="constrained")
         normal_axes, tangential_axes = figure.subplots(2, 1, sharex=True)
         for (name, log), color in zip(runs.items(), colors, strict=True):
@@ -254,7 +255,7 @@ def plot_cartesian_paths(
         path: PNG to write.
         colors: One colour per run, in order.
     """
-    with mpl.rc_context(_STYLE):
+    with mpl.rc_context(PLOT_STYLE):
         figure = Figure(figsize=(9.0, 4.6), layout="constrained")
         top, side = figure.subplots(1, 2)
         for (name, (log, tracking)), color in zip(runs.items(), colors, strict=True):
@@ -269,7 +270,7 @@ def plot_cartesian_paths(
             ax.set_title(f"Tool path, {plane}; dashed: reference")
             ax.set_aspect("equal", adjustable="datalim")
         _legend(figure, list(runs))
-        return _save(figure, path, tight=True)
+        return save_figure(figure, path, tight=True)
 
 
 def _per_joint(
@@ -282,7 +283,7 @@ def _per_joint(
     dof = next(iter(runs.values())).q.shape[1]
     columns = 1 if dof == 1 else 2
     rows = math.ceil(dof / columns)
-    with mpl.rc_context(_STYLE):
+    with mpl.rc_context(PLOT_STYLE):
         figure = Figure(figsize=(FIGURE_WIDTH_IN, 1.7 * rows + 0.9), layout="constrained")
         grid = np.atleast_1d(figure.subplots(rows, columns, sharex=True, squeeze=False)).ravel()
         axes: list[Axes] = list(grid)
@@ -322,7 +323,8 @@ def _legend(figure: Figure, names: Sequence[str]) -> None:
         columns -= 1
 
 
-def _save(figure: Figure, path: Path, *, tight: bool = False) -> Path:
+def save_figure(figure: Figure, path: Path, *, tight: bool = False) -> Path:
+    """Draw ``figure`` on the Agg canvas into the PNG ``path`` (no pyplot); returns ``path``."""
     FigureCanvasAgg(figure)  # attaches the Agg canvas: no pyplot, no global backend
     # A tight box keeps labels that equal-aspect axes push outward inside the image; it costs a
     # second draw, so only figures with such axes ask for it.

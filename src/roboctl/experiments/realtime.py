@@ -4,6 +4,7 @@ locally (the MuJoCo plant in this process) or against a robot server over the UD
 from __future__ import annotations
 
 import math
+import os
 from typing import Any
 
 from roboctl.errors import RoboctlError
@@ -24,8 +25,9 @@ MAX_PLANT_STEP_S = 1e-3
 def real_time_setup(
     robot: str, controller: str, *, rate_hz: float, duration_s: float, safety: bool = True
 ) -> Setup:
-    """The ``rt`` setup: ``controller`` (behind the safety layer unless ``safety`` is False)
-    at ``rate_hz`` on ``robot``'s
+    """The ``rt`` setup: ``controller`` (behind the safety layer unless ``safety`` is False,
+    its compute timed against the control period: three overruns in a row trip) at
+    ``rate_hz`` on ``robot``'s
     MuJoCo plant (published friction simulated), following the default joint move (a
     rest-to-rest quintic over the first half of the run, then a hold), sampled by a motion
     layer at the fastest rate up to 500 Hz that divides ``rate_hz`` and handed over by linear
@@ -53,7 +55,10 @@ def real_time_setup(
         }
     )
     motion_rate = rate_hz / math.ceil(rate_hz / MOTION_RATE_MAX_HZ - 1e-9)
-    return build_setup(scenario, safety=safety, motion_rate_hz=motion_rate)
+    # A law slower than its period cannot keep up in real time: that is a fault, not a stat.
+    return build_setup(
+        scenario, safety=safety, compute_deadline=1.0 / rate_hz, motion_rate_hz=motion_rate
+    )
 
 
 def real_time_run(
@@ -65,11 +70,15 @@ def real_time_run(
     pacing: PacingStrategy = PacingStrategy.BUSY_WAIT,
     fifo_priority: int | None = None,
     cpu_affinity: tuple[int, ...] | None = None,
+    safety: bool = True,
 ) -> dict[str, Any]:
-    """Run :func:`real_time_setup` paced by the wall clock; its timing statistics
+    """Run :func:`real_time_setup` paced by the wall clock (behind the safety layer unless
+    ``safety`` is False); its timing statistics
     (:meth:`~roboctl.runtime.executor.ExecutorResult.to_dict`) plus ``robot``,
     ``controller``, ``safety_trips`` and the run's metrics under ``metrics``."""
-    setup = real_time_setup(robot, controller, rate_hz=rate_hz, duration_s=duration_s)
+    setup = real_time_setup(
+        robot, controller, rate_hz=rate_hz, duration_s=duration_s, safety=safety
+    )
     options = RealTimeOptions(pacing=pacing, fifo_priority=fifo_priority, cpu_affinity=cpu_affinity)
     result = setup.run(real_time=options)
     if result.engine is None:  # pragma: no cover - only learning laws run without it
@@ -84,17 +93,28 @@ def real_time_run(
 
 
 def remote_run(
-    robot: str, controller: str, *, duration_s: float = 5.0, loss: float = 0.0
+    robot: str,
+    controller: str,
+    *,
+    duration_s: float = 5.0,
+    loss: float = 0.0,
+    server_port: int | None = None,
+    key_file: str | os.PathLike[str] | None = None,
 ) -> dict[str, Any]:
     """``rt --remote``: the law (behind the safety layer) in this process, the robot in a
-    server process over the UDP link at 1 kHz; timing, link counters and trips."""
+    server process over the UDP link at 1 kHz; timing, link counters
+    (:meth:`~roboctl.runtime.remote_run.RemoteRunResult.link_counters`: commands dropped and
+    lost, ticks held and extrapolated, packets rejected by reason) and trips. With
+    ``server_port`` and ``key_file``, the server is one already running (``python -m
+    roboctl.runtime.robot_server --key-file KEY``), left running afterwards."""
     # The link's own safety limits wrap the law (its watchdog waits as long as the link does).
     setup = real_time_setup(
         robot, controller, rate_hz=REMOTE_RATE_HZ, duration_s=duration_s, safety=False
     )
     result = run_remote(
-        robot, setup.controller, setup.trajectory, duration=duration_s, loss_probability=loss
-    )
+        robot, setup.controller, setup.trajectory, duration=duration_s, loss_probability=loss,
+        server_port=server_port, key_file=key_file,
+    )  # fmt: skip
     p50, p99, worst = result.period_error_percentiles_us()
     link = result.link
     return {
@@ -105,7 +125,7 @@ def remote_run(
         "period_error_us_p50": p50,
         "period_error_us_p99": p99,
         "period_error_us_max": worst,
-        "states_lost": link.states_lost,
+        **result.link_counters(),
         "safety_trips": len(result.trips),
         "fault": result.fault,
     }

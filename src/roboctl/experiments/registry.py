@@ -52,15 +52,13 @@ from roboctl.controllers.task_space.operational_space import (
 )
 from roboctl.controllers.task_space.task_axes import TaskAxes, check_task_axes, default_task_axes
 from roboctl.errors import InvalidGains, UnknownName
+from roboctl.experiments.law_catalog import LAWS, task_space_laws
 from roboctl.models.friction import JointFriction
 from roboctl.models.robot_model import RobotModel
 
 GainSet = TypeVar("GainSet")
 #: Natural frequency [rad/s] of the registry's PD + gravity gains (and of ILC's feedback).
 PD_NATURAL_FREQUENCY = 20.0
-#: Trials iterative learning control runs unless told: enough for its error to fall an order
-#: of magnitude on the default moves.
-ILC_TRIALS = 5
 #: A gain override: one number for every joint (or axis), one value per joint, or a matrix.
 GainValue = float | Sequence[float] | Sequence[Sequence[float]]
 
@@ -77,6 +75,9 @@ class BuildContext(NamedTuple):
         task_axes: The task coordinates of a task-space law (full pose or position only);
             ``None`` picks :func:`default_task_axes` for the model (position only on arms
             with fewer than six joints). Joint-space laws ignore it.
+        trust_policy_code: Let the ``policy`` law load a stable-baselines3 archive with
+            stable-baselines3's own ``load()``, which unpickles (runs code from the file).
+            Only a person at the command line or in Python may grant it, never a scenario.
     """
 
     model: RobotModel
@@ -85,6 +86,7 @@ class BuildContext(NamedTuple):
     friction: JointFriction | None = None
     policy: str = ""
     task_axes: TaskAxes | None = None
+    trust_policy_code: bool = False
 
     @property
     def axes(self) -> TaskAxes:
@@ -112,19 +114,11 @@ class BuiltController(NamedTuple):
 
 
 class ControllerEntry(NamedTuple):
-    """A registered controller.
+    """A registered controller: its :class:`~roboctl.experiments.law_catalog.LawInfo` (the
+    fields of the same names, documented there) and its builder.
 
     Attributes:
-        name: Registry name.
-        summary: One line on the law.
         build: Builds the controller from a :class:`BuildContext`.
-        task_space: Whether the law tracks a tool reference (a ``TaskReference``) rather than
-            joint positions.
-        needs_artifact: Whether the law needs a file made beforehand (a trained policy).
-        learns: Whether the law learns over repeated trials (its setup runs ``trials`` of
-            them; a comparison reports the last and discloses the rehearsal).
-        default_trials: Trials a learning law runs when nothing says how many (``run``,
-            ``compare`` and ``advise`` alike).
     """
 
     name: str
@@ -147,11 +141,26 @@ def with_overrides(defaults: GainSet, overrides: Mapping[str, GainValue]) -> Gai
     if not dataclasses.is_dataclass(defaults) or isinstance(defaults, type):
         raise TypeError(f"gain overrides need a dataclass instance, got {defaults!r}")
     names = [f.name for f in dataclasses.fields(defaults) if f.init]
-    for name in overrides:
+    for name, value in overrides.items():
         if name not in names:
             raise UnknownName(f"gain for {type(defaults).__name__}", name, names)
+        _check_length(name, value, getattr(defaults, name))
     changes: dict[str, Any] = dict(overrides)
     return dataclasses.replace(defaults, **changes)
+
+
+def _check_length(name: str, value: GainValue, default: Any) -> None:
+    """InvalidGains naming ``name`` when a per-joint (or per-axis) override has neither one
+    entry nor as many as the default: the gain set's own check would blame the field it
+    compares against, which the user never touched."""
+    if not isinstance(value, Sequence):
+        return
+    shape = np.shape(default)
+    size = shape[0] if shape else 1
+    if size > 1 and len(value) not in (1, size):
+        raise InvalidGains(
+            name, f"has {len(value)} entries; give one number or {size} (one per joint or axis)"
+        )
 
 
 def _pd_gravity_gains(context: BuildContext) -> PDGains:
@@ -277,11 +286,16 @@ def _policy(context: BuildContext) -> BuiltController:
             "controller 'policy' needs the folder a `roboctl train --out DIR` run wrote: "
             "pass --policy DIR (scenario: controller.policy)"
         )
-    from roboctl.learning.policy_controller import PolicyController  # needs the rl extra
+    # Imported here: the learning package is only needed when a policy runs.
+    from roboctl.learning.policy_controller import PolicyController
 
     # Trained at one control period: a PeriodBound law, checked against its rate when the
-    # setup is built (the CLI reads the period from the policy's folder).
-    return BuiltController(PolicyController.load(context.policy, model=context.model), None)
+    # setup is built (the CLI reads the period from the policy's folder). Loading refuses a
+    # policy trained for another robot than the model, before the run.
+    controller = PolicyController.load(
+        context.policy, model=context.model, trust_policy_code=context.trust_policy_code
+    )
+    return BuiltController(controller, None)
 
 
 def _hybrid(context: BuildContext) -> BuiltController:
@@ -293,59 +307,37 @@ def _hybrid(context: BuildContext) -> BuiltController:
     return BuiltController(controller, gains)
 
 
-CONTROLLERS: dict[str, ControllerEntry] = {
-    entry.name: entry
-    for entry in (
-        ControllerEntry("pid", "independent-joint PID with anti-windup", _pid),
-        ControllerEntry("pd_gravity", "PD + gravity compensation", _pd_gravity),
-        ControllerEntry(
-            "computed_torque", "computed torque (inverse dynamics, one RNEA)", _computed_torque
-        ),
-        ControllerEntry("sliding_mode", "sliding mode with a boundary layer", _sliding_mode),
-        ControllerEntry(
-            "adaptive", "Slotine–Li adaptive computed torque (payload parameters)", _adaptive
-        ),
-        ControllerEntry(
-            "hinf", "computed torque + PD inner loop + H∞ mixed-sensitivity outer loop", _hinf
-        ),
-        ControllerEntry(
-            "ilc",
-            "iterative learning control: learned feed-forward over PD + gravity (--trials)",
-            _ilc,
-            learns=True,
-            default_trials=ILC_TRIALS,
-        ),
-        ControllerEntry("mpc", "model predictive control (iLQR, receding horizon)", _mpc),
-        ControllerEntry(
-            "policy",
-            "a trained RL policy (--policy DIR; needs the rl extra)",
-            _policy,
-            needs_artifact=True,
-        ),
-        ControllerEntry("joint_impedance", "joint PD+ impedance", _joint_impedance),
-        ControllerEntry(
-            "cartesian_impedance",
-            "Cartesian spring–damper + gravity, null-space posture (no F/T sensor)",
-            _cartesian_impedance,
-            True,
-        ),
-        ControllerEntry(
-            "impedance", "target impedance with the full model and F/T", _impedance, True
-        ),
-        ControllerEntry(
-            "admittance", "admittance shaper around a stiff Cartesian impedance", _admittance, True
-        ),
-        ControllerEntry(
-            "osc", "operational space (Khatib) with a null-space posture task", _osc, True
-        ),
-        ControllerEntry("hybrid", "hybrid force/position (Raibert–Craig)", _hybrid, True),
+#: Each law's builder, by registry name.
+_BUILDERS: dict[str, Callable[[BuildContext], BuiltController]] = {
+    "pid": _pid,
+    "pd_gravity": _pd_gravity,
+    "computed_torque": _computed_torque,
+    "sliding_mode": _sliding_mode,
+    "adaptive": _adaptive,
+    "hinf": _hinf,
+    "ilc": _ilc,
+    "mpc": _mpc,
+    "policy": _policy,
+    "joint_impedance": _joint_impedance,
+    "cartesian_impedance": _cartesian_impedance,
+    "impedance": _impedance,
+    "admittance": _admittance,
+    "osc": _osc,
+    "hybrid": _hybrid,
+}
+if set(_BUILDERS) != set(LAWS):  # one list of names, two halves: refuse to drift
+    raise ImportError(
+        f"laws without a builder or builders without a law: {set(_BUILDERS) ^ set(LAWS)}"
     )
+
+CONTROLLERS: dict[str, ControllerEntry] = {
+    name: ControllerEntry(build=_BUILDERS[name], **info._asdict()) for name, info in LAWS.items()
 }
 
 
 def task_space_controllers() -> tuple[str, ...]:
     """Names of the registered laws that track a tool reference."""
-    return tuple(name for name, entry in CONTROLLERS.items() if entry.task_space)
+    return task_space_laws()
 
 
 def controller_entry(name: str) -> ControllerEntry:
@@ -365,6 +357,7 @@ def build_controller(
     friction: JointFriction | None = None,
     policy: str = "",
     task_axes: TaskAxes | None = None,
+    trust_policy_code: bool = False,
 ) -> BuiltController:
     """The controller called ``name`` for ``model``, default gains unless overridden.
 
@@ -377,6 +370,8 @@ def build_controller(
         policy: Path of a trained policy for the ``policy`` law.
         task_axes: Task coordinates of a task-space law; ``None``: position only on arms
             with fewer than six joints, the full pose otherwise (:func:`default_task_axes`).
+        trust_policy_code: Let the ``policy`` law unpickle a stable-baselines3 archive
+            (see :class:`BuildContext`).
 
     Raises:
         UnknownName: For an unknown controller or gain name.
@@ -385,7 +380,9 @@ def build_controller(
     entry = controller_entry(name)
     if task_axes is not None:
         check_task_axes(task_axes)  # before the build: its TypeError is no gain problem
-    context = BuildContext(model, control_period, dict(gains or {}), friction, policy, task_axes)
+    context = BuildContext(
+        model, control_period, dict(gains or {}), friction, policy, task_axes, trust_policy_code
+    )
     try:
         return entry.build(context)
     except TypeError as e:

@@ -324,7 +324,8 @@ def _write_plots(
     return figures
 
 
-_STYLESHEET = """
+#: The report pages' stylesheet (inline: a page is one self-contained file).
+STYLESHEET = """
 :root { color-scheme: light; }
 * { box-sizing: border-box; }
 body { margin: 0; background: #f5f6f8; color: #1d2433;
@@ -378,7 +379,8 @@ footer { color: #7a8496; font-size: 12px; margin-top: 24px; }
 }
 """
 # Nothing but inline styles and data: images may load; the page cannot reach the network.
-_CSP = "default-src 'none'; img-src data:; style-src 'unsafe-inline'"
+#: What a report page may load: nothing but its own inline style and embedded images.
+CONTENT_SECURITY_POLICY = "default-src 'none'; img-src data:; style-src 'unsafe-inline'"
 #: One play/pause button and one seek bar drive every video: the longest sets the time scale,
 #: and a shorter one holds its last frame once the time passes its end.
 _SYNC_SCRIPT = """
@@ -505,12 +507,12 @@ def _render_html(
     )
     plural = "s" if len(runs) != 1 else ""
     figure_blocks = "\n".join(
-        f'<figure><img src="data:image/png;base64,{_base64(path)}" '
+        f'<figure><img src="data:image/png;base64,{embedded_png(path)}" '
         f'alt="{esc(caption)}"><figcaption>{esc(caption)}</figcaption></figure>'
         for path, caption in figures
     )
     video_section = _video_section([n for n in order if n in videos], videos, metrics, swatch)
-    policy = _CSP
+    policy = CONTENT_SECURITY_POLICY
     script = ""
     if videos:
         policy += "; media-src 'self'"
@@ -534,7 +536,7 @@ def _render_html(
 <meta http-equiv="Content-Security-Policy" content="{policy}">
 <meta name="viewport" content="width=device-width, initial-scale=1">
 <title>{esc(title)}</title>
-<style>{_STYLESHEET}</style>
+<style>{STYLESHEET}</style>
 </head>
 <body>
 <main>
@@ -711,5 +713,6 @@ def _format_setting(value: object) -> str:
     return str(value)
 
 
-def _base64(path: Path) -> str:
+def embedded_png(path: Path) -> str:
+    """The PNG at ``path`` as base64 text, for a ``data:`` image the page carries itself."""
     return base64.b64encode(path.read_bytes()).decode("ascii")

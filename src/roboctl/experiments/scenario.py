@@ -24,18 +24,23 @@ from __future__ import annotations
 import dataclasses
 import difflib
 import enum
-import json
 import math
 import sys
 import typing
-from collections.abc import Mapping
+from collections.abc import Mapping, Sequence
 from dataclasses import dataclass, field
 from pathlib import Path
-from typing import Any, NamedTuple
+from typing import TYPE_CHECKING, Any, NamedTuple
+
+import tomli_w
 
 from roboctl.errors import RoboctlError
-from roboctl.plants.sensors import JointSensors
-from roboctl.runtime.run_log import RunLog
+
+if TYPE_CHECKING:
+    # Not imported at run time: the command line reads this module's fields to build its
+    # flags, and must not pay for NumPy to answer --help.
+    from roboctl.plants.sensors import JointSensors
+    from roboctl.runtime.run_log import RunLog
 
 if typing.TYPE_CHECKING:
     from roboctl.experiments.setup import Setup
@@ -62,7 +67,9 @@ class JointTrajectoryKind(enum.Enum):
 
     ``minjerk`` is an alias of ``quintic``: the rest-to-rest minimum-jerk profile *is* the
     quintic with zero boundary velocity and acceleration (Flash & Hogan), so both names give
-    the same run; a scenario that says ``minjerk`` reads back as ``quintic``.
+    the same run; a scenario that says ``minjerk`` reads back as ``quintic``. ``step`` holds
+    the target from t = 0 while the arm starts at home: the classic step response (settling
+    time, overshoot, ITAE), and what a gain tuning against a step specification runs.
     """
 
     QUINTIC = "quintic"
@@ -71,6 +78,7 @@ class JointTrajectoryKind(enum.Enum):
     SPLINE = "spline"
     SINE = "sine"
     FOURIER = "fourier"
+    STEP = "step"
 
     @classmethod
     def _missing_(cls, value: object) -> JointTrajectoryKind | None:
@@ -206,6 +214,11 @@ class RobotSettings:
                 DHTable.from_dict(self.dh, f"{path}dh")
             except DHTableError as e:
                 problems += list(e.problems)
+        elif not self.file and Path(self.name).is_dir():
+            problems.append(
+                f"{path}name: {self.name!r} is a folder; give the robot's file inside it "
+                "(.urdf or MJCF .xml) or a built-in name"
+            )
         elif not self.file and self.name not in _builtin_names():
             from roboctl.errors import UnknownName
 
@@ -238,9 +251,9 @@ def _looks_like_path(text: str) -> bool:
 
 
 def _builtin_names() -> list[str]:
-    from roboctl.models.builtin import BUILTIN_ROBOTS
+    from roboctl.models.catalog import BUILTIN_CATALOG
 
-    return list(BUILTIN_ROBOTS)
+    return list(BUILTIN_CATALOG)
 
 
 @dataclass(frozen=True, kw_only=True)
@@ -295,6 +308,8 @@ class SensorSettings:
 
     def joint_sensors(self, seed: int) -> JointSensors:
         """The plant's joint sensor model."""
+        from roboctl.plants.sensors import JointSensors
+
         resolution = 2 * math.pi / self.encoder_counts if self.encoder_counts else 0.0
         return JointSensors(
             encoder_resolution=resolution,
@@ -394,11 +409,11 @@ class ControllerSettings:
 
     def problems(self, path: str) -> list[str]:
         """Name and range problems of these settings."""
-        from roboctl.experiments.registry import CONTROLLERS
+        from roboctl.experiments.law_catalog import LAWS
 
         problems = _positive(path, self, "control_period", "trials")
-        if self.name and self.name not in CONTROLLERS:
-            problems.append(_unknown(f"{path}name", self.name, list(CONTROLLERS), "controller"))
+        if self.name and self.name not in LAWS:
+            problems.append(_unknown(f"{path}name", self.name, list(LAWS), "controller"))
         return problems
 
 
@@ -494,11 +509,14 @@ class Scenario:
         controller: The control law.
         facts: What is known about the setup (used by ``roboctl advise`` only).
         output: Video and log formats written with the run (``roboctl run --out``).
+        safety: Run the law behind the safety layer (limits, watchdogs, safe hold, brakes),
+            as a real robot would; ``false`` opts out, and the run's log records it.
     """
 
     robot: RobotSettings = field(default_factory=RobotSettings)
     duration: float = 5.0
     seed: int = 0
+    safety: bool = True
     plant: PlantSettings = field(default_factory=PlantSettings)
     sensors: SensorSettings = field(default_factory=SensorSettings)
     environment: EnvironmentSettings = field(default_factory=EnvironmentSettings)
@@ -517,7 +535,7 @@ class Scenario:
         against its joints, the controller's requirements) is checked when the setup is built
         (:func:`roboctl.experiments.setup.build_setup`), before anything runs.
         """
-        from roboctl.experiments.registry import CONTROLLERS, task_space_controllers
+        from roboctl.experiments.law_catalog import LAWS, task_space_laws
 
         problems = _positive("", self, "duration")
         for section in _SECTIONS:
@@ -525,12 +543,12 @@ class Scenario:
         if problems:
             return problems
         task = self.reference.task if isinstance(self.reference.task, TaskKind) else None
-        law, entry = self.law, CONTROLLERS[self.law]
+        law, entry = self.law, LAWS[self.law]
         if task is not None and not entry.task_space:
             problems.append(
                 f"controller.name: {law!r} tracks joints, but reference.task = "
                 f"{task.value!r} needs a task-space law; pick one of: "
-                f"{', '.join(task_space_controllers())}"
+                f"{', '.join(task_space_laws())}"
             )
         if task is None and entry.task_space:
             problems.append(
@@ -538,7 +556,7 @@ class Scenario:
                 f"one of: {', '.join(kind.value for kind in TaskKind)}"
             )
         if self.controller.trials > 1 and not entry.learns:
-            learners = [name for name, e in CONTROLLERS.items() if e.learns]
+            learners = [name for name, e in LAWS.items() if e.learns]
             problems.append(
                 f"controller.trials: {law!r} does not learn over trials; "
                 f"{self.controller.trials} trials need one of: {', '.join(learners)}"
@@ -629,13 +647,13 @@ class Scenario:
         return plain
 
     def to_toml(self) -> str:
-        """The scenario as TOML text."""
-        return _toml(self.to_dict())
+        """The scenario as TOML text (tomli-w: every string escaped as TOML defines it)."""
+        return tomli_w.dumps(self.to_dict())
 
     def save(self, path: str | Path) -> Path:
         """Write the scenario as a TOML file."""
         path = Path(path)
-        path.write_text(self.to_toml())
+        path.write_text(self.to_toml(), encoding="utf-8")
         return path
 
     def with_overrides(self, overrides: Mapping[str, Any]) -> Scenario:
@@ -652,10 +670,20 @@ class Scenario:
             schema: Any = Scenario
             for i, key in enumerate(keys[:-1]):
                 sub = _section_type(schema, key)
-                if sub is None and not (
-                    schema is ControllerSettings and key == "gains" and i == len(keys) - 2
-                ):
-                    problems.append(_unknown(".".join(keys[: i + 1]), key, _keys(schema), "key"))
+                gains = schema is ControllerSettings and key == "gains"
+                if sub is None and not (gains and i == len(keys) - 2):
+                    where = ".".join(keys[: i + 1])
+                    if gains:
+                        problems.append(
+                            f"{path}: gains are named one level down; set one as "
+                            f"{where}.NAME=VALUE (e.g. controller.gains.kp=400)"
+                        )
+                    elif key in _keys(schema):
+                        problems.append(
+                            f"{path}: {where} is a value, not a table; set it as {where}=VALUE"
+                        )
+                    else:
+                        problems.append(_unknown(where, key, _keys(schema), "key"))
                     break
                 if key == "robot" and isinstance(node.get(key), str):
                     node[key] = _plain(RobotSettings.named(node[key]))  # short form → table
@@ -680,6 +708,7 @@ CLI_FIELDS: dict[str, str] = {
     "plant": "plant.kind",
     "timestep": "plant.timestep",
     "no_friction": "plant.friction",
+    "no_safety": "safety",
     "mass_scale": "plant.mass_scale",
     "payload_kg": "plant.payload_kg",
     "actuation_delay": "plant.actuation_delay_ticks",
@@ -733,14 +762,33 @@ def load_scenario(path: str | Path) -> Scenario:
     Raises:
         ScenarioError: For a missing file, bad TOML or invalid fields.
     """
+    return load_scenario_and_tables(path, ())[0]
+
+
+def load_scenario_and_tables(
+    path: str | Path, tables: Sequence[str]
+) -> tuple[Scenario, dict[str, Any]]:
+    """A scenario file's scenario, and the named tables of other tools that share its file
+    (``[tune]``), which are not scenario fields; a table the file lacks is left out.
+
+    Raises:
+        ScenarioError: For a missing file, bad TOML or invalid fields.
+    """
     path = Path(path)
+    if path.is_dir():
+        raise ScenarioError([f"scenario {str(path)!r} is a folder; give a scenario TOML file"])
     if not path.is_file():
         raise ScenarioError([f"scenario file {str(path)!r} does not exist"])
     try:
-        data = tomllib.loads(path.read_text())
+        data = tomllib.loads(path.read_text(encoding="utf-8"))
+    except UnicodeDecodeError as e:
+        raise ScenarioError(
+            [f"{str(path)!r}: not UTF-8 text (byte {e.start}: {e.reason}); save it as UTF-8"]
+        ) from None
     except tomllib.TOMLDecodeError as e:
         raise ScenarioError([f"{path}: not valid TOML: {e}"]) from e
-    return Scenario.from_dict(_robot_paths_from(path.parent, data))
+    others = {name: data.pop(name) for name in tables if name in data}
+    return Scenario.from_dict(_robot_paths_from(path.parent, data)), others
 
 
 def _robot_paths_from(folder: Path, data: dict[str, Any]) -> dict[str, Any]:
@@ -977,41 +1025,3 @@ def _plain(value: Any) -> Any:
     if isinstance(value, dict):
         return {k: _plain(v) for k, v in value.items()}
     return value
-
-
-def _toml(data: Mapping[str, Any]) -> str:
-    """TOML for our schema: scalars at the top, then one table per section (gains nested)."""
-    lines = [f"{k} = {_toml_value(v)}" for k, v in data.items() if not isinstance(v, dict)]
-    for section, values in data.items():
-        if not isinstance(values, dict):
-            continue
-        lines += ["", f"[{section}]"]
-        lines += [f"{k} = {_toml_value(v)}" for k, v in values.items() if not isinstance(v, dict)]
-        for sub, table in values.items():
-            if isinstance(table, dict):
-                lines += ["", f"[{section}.{sub}]"]
-                lines += [f"{_toml_key(k)} = {_toml_value(v)}" for k, v in table.items()]
-    return "\n".join(lines) + "\n"
-
-
-def _toml_key(key: str) -> str:
-    bare = key.replace("_", "").replace("-", "").isalnum() and key.isascii()
-    return key if bare else _toml_value(key)
-
-
-def _toml_value(value: Any) -> str:
-    if isinstance(value, bool):
-        return "true" if value else "false"
-    if isinstance(value, int | float):
-        return repr(value)
-    if isinstance(value, list):
-        return "[" + ", ".join(_toml_value(v) for v in value) + "]"
-    if isinstance(value, Mapping):
-        return (
-            "{ " + ", ".join(f"{_toml_key(k)} = {_toml_value(v)}" for k, v in value.items()) + " }"
-        )
-    if isinstance(value, str):
-        # JSON's string escapes are TOML's basic-string escapes (newlines, quotes, control
-        # characters); DEL is the one control character JSON leaves as it is.
-        return json.dumps(value, ensure_ascii=False).replace("\x7f", "\\u007f")
-    raise TypeError(f"cannot write {value!r} to TOML")

@@ -15,6 +15,7 @@ learning environments' plants and the Python API — gets its runs from here.
 from __future__ import annotations
 
 import dataclasses
+import logging
 import math
 from collections.abc import Mapping, Sequence
 from dataclasses import dataclass, field
@@ -36,7 +37,7 @@ from roboctl.estimators.finite_difference import (
     FiniteDifferenceEstimator,
 )
 from roboctl.estimators.kalman import KalmanVelocityEstimator
-from roboctl.experiments.registry import BuiltController, build_controller, gain_values
+from roboctl.experiments.registry import build_controller, gain_values
 from roboctl.experiments.scenario import (
     JointTrajectoryKind,
     PlantKind,
@@ -65,6 +66,7 @@ from roboctl.runtime.executor import (
 from roboctl.runtime.pacing import RealTimeOptions
 from roboctl.runtime.run_log import RunLog
 from roboctl.runtime.safety import SafetyController
+from roboctl.runtime.safety_limits import SafetyLimits
 from roboctl.runtime.simulate import control_loop, initial_position
 from roboctl.runtime.trials import run_trials
 from roboctl.trajectories.cartesian.cartesian_trajectory import CartesianTrajectory
@@ -73,12 +75,15 @@ from roboctl.trajectories.cartesian.line import LineTrajectory
 from roboctl.trajectories.cartesian.quintic_scaling import QuinticScaling
 from roboctl.trajectories.fourier import FourierTrajectory
 from roboctl.trajectories.quintic import QuinticTrajectory
+from roboctl.trajectories.setpoint import Setpoint
 from roboctl.trajectories.sinusoid import SinusoidTrajectory
 from roboctl.trajectories.spline import SplineTrajectory
 from roboctl.trajectories.task_space import TaskSpaceTrajectory
 from roboctl.trajectories.trajectory import Trajectory
 from roboctl.trajectories.trapezoidal import TrapezoidalTrajectory
 from roboctl.types import FloatArray
+
+logger = logging.getLogger(__name__)
 
 #: Size of the default joint move on every joint [rad] (signs alternate joint by joint).
 DEFAULT_MOVE = 0.25
@@ -100,6 +105,9 @@ LINE_LENGTH, CIRCLE_RADIUS = 0.15, 0.05
 CONTACT_SUBSTEPS = 4
 #: Fastest motion-layer rate [Hz] in real time: the top of its typical band.
 MOTION_RATE_MAX_HZ = 500.0
+#: Share of a run with a joint's torque at its limit past which the run is reported as
+#: saturated (a gain too high for the arm: the law is then a bang-bang one, not itself).
+SATURATED_SHARE = 0.5
 
 
 class SetupResult(NamedTuple):
@@ -125,7 +133,7 @@ class Setup:
         model: The controller's model of the robot.
         plant: The simulated robot (with its perturbations, friction, contact and sensors).
         trajectory: The reference: joint (a joint trajectory) or task (a TaskSpaceTrajectory).
-        controller: The control law (behind a SafetyController if the setup asked for one).
+        controller: The control law (behind a SafetyController unless the setup opted out).
         control_period: Servo period [s], a multiple of the plant step.
         duration: Length of the run [s], a whole number of control periods.
         estimator: Turns readings into the state the controller sees; ``None`` passes the
@@ -170,9 +178,7 @@ class Setup:
                 f"{self.name!r} does not learn over trials; trials = {self.trials} needs a law "
                 "with a learning update (e.g. 'ilc')"
             )
-        if self.learning is not None and not isinstance(
-            self.controller, LearnedFeedforwardController
-        ):
+        if self.learning is not None and _learner(self.controller) is None:
             raise ValueError(
                 "a learning update needs a LearnedFeedforwardController (its feed-forward "
                 f"table is what is learned), got {type(self.controller).__name__}"
@@ -212,8 +218,8 @@ class Setup:
                 raise ValueError(
                     f"{self.name!r} learns over repeated trials; run it in simulated time"
                 )
-            controller = self.controller
-            assert isinstance(controller, LearnedFeedforwardController)  # checked at init
+            controller = _learner(self.controller)
+            assert controller is not None  # checked at init
             trials = run_trials(
                 self.engine,
                 controller,
@@ -231,6 +237,10 @@ class Setup:
             )
             assert outcome.log is not None  # record_log defaults to True
             result = SetupResult(outcome.log, (), outcome)
+        warning = saturation_warning(result.log, self.model, self.name)
+        if warning is not None:
+            logger.warning("%s", warning)
+            result.log.metadata["torque_saturation_warning"] = warning
         if log_path is not None:
             result.log.save(log_path)
         return result
@@ -244,16 +254,28 @@ class Setup:
 
 
 def build_setup(
-    scenario: Scenario, *, safety: bool = False, motion_rate_hz: float | None = None
+    scenario: Scenario,
+    *,
+    safety: bool | None = None,
+    compute_deadline: float = math.inf,
+    motion_rate_hz: float | None = None,
+    trust_policy_code: bool = False,
 ) -> Setup:
     """The setup a validated scenario describes.
 
     Args:
         scenario: The scenario.
         safety: Put the controller behind a :class:`SafetyController` (as on a robot: a trip
-            ends in the safe hold, never in a NaN).
+            ends in the safe hold and then the brakes, never in a NaN); ``None`` (default):
+            the scenario's ``safety`` (on unless the scenario opts out). Its limits are
+            the robot's published ones, the F/T bounds the force sensor's rated range.
+        compute_deadline: The law's compute budget per tick [s]: overrunning it
+            ``overrun_ticks`` times in a row trips the safety layer (``inf``: not timed; real
+            time passes the control period).
         motion_rate_hz: Rate of the motion layer [Hz] (see :attr:`Setup.motion_rate_hz`);
             ``None`` samples the reference every servo tick.
+        trust_policy_code: Let stable-baselines3 unpickle a ``.zip`` policy archive (which
+            runs any code it holds); never from a scenario file, only from its caller.
 
     Raises:
         ScenarioError: For a setting this robot or plant cannot honour (one line each).
@@ -268,6 +290,7 @@ def build_setup(
     except (RoboctlError, OSError) as e:
         raise ScenarioError([f"robot: {_first_line(e)}"]) from e
     task = s.reference.task if isinstance(s.reference.task, TaskKind) else None
+    step = task is None and s.reference.trajectory is JointTrajectoryKind.STEP
     contact = task is TaskKind.PRESS
     environment: list[ContactSurface] = []
     trajectory: Trajectory
@@ -323,6 +346,7 @@ def build_setup(
             friction=description.friction if task is None and s.plant.friction else None,
             policy=s.controller.policy,
             task_axes=_task_axes(s.controller.task_axes),
+            trust_policy_code=trust_policy_code,
         )
     except InvalidGains as e:
         raise ScenarioError([f"controller.gains.{e.field}: {_first_line(e)}"]) from e
@@ -331,7 +355,13 @@ def build_setup(
     except (RoboctlError, ValueError, OSError, ImportError) as e:
         raise ScenarioError([f"controller: {_first_line(e)}"]) from e
     period = s.controller.control_period
-    controller = _guarded(built, model, period) if safety else built.controller
+    if safety is None:
+        safety = s.safety
+    controller = (
+        _guarded(built.controller, model, period, force_sensor, compute_deadline)
+        if safety
+        else built.controller
+    )
     try:
         return Setup(
             name=s.law,
@@ -346,6 +376,8 @@ def build_setup(
             learning=built.learning,
             trials=s.controller.trials,
             gains=built.gains,
+            # A step starts away from its reference; every other run where its reference does.
+            q0=model.home.copy() if step else None,
             metadata={
                 "robot": model.name,
                 "task": task.value if task is not None else None,
@@ -376,12 +408,57 @@ def _first_line(error: BaseException) -> str:
     return lines[0] if lines else type(error).__name__
 
 
-def _guarded(built: BuiltController, model: RobotModel, period: float) -> Controller:
-    if built.learning is not None:
-        raise ScenarioError(
-            ["controller.name: a law that learns over trials runs without the safety layer"]
+def _guarded(
+    controller: Controller,
+    model: RobotModel,
+    period: float,
+    force_sensor: ForceTorqueSensor | None,
+    compute_deadline: float,
+) -> SafetyController:
+    """``controller`` behind the safety layer with the robot's limits and the sensor's rated
+    F/T range (a law that learns over trials too: the trials drive the learner inside)."""
+    try:
+        limits = SafetyLimits.from_model(
+            model, force_sensor=force_sensor, compute_deadline=compute_deadline
         )
-    return SafetyController(built.controller, model, control_period=period)
+    except ValueError as e:
+        raise ScenarioError([f"controller.control_period: {_first_line(e)}"]) from e
+    return SafetyController(controller, model, limits, control_period=period)
+
+
+def _learner(controller: Controller) -> LearnedFeedforwardController | None:
+    """The law that learns over trials: the controller, or the one behind its safety layer."""
+    inner = controller.inner if isinstance(controller, SafetyController) else controller
+    return inner if isinstance(inner, LearnedFeedforwardController) else None
+
+
+def saturation_warning(log: RunLog, model: RobotModel, name: str) -> str | None:
+    """One line when a joint's applied torque sat at its limit for more than
+    :data:`SATURATED_SHARE` of the run (``--gain kp=1e12``: the law is then bang-bang, and
+    its tuning means nothing); ``None`` otherwise.
+
+    Args:
+        log: The run.
+        model: The robot (its torque limits ``model.limits.torque_max`` [N·m]).
+        name: The controller's name, for the message.
+    """
+    limit = model.limits.torque_max
+    if log.steps == 0 or not np.isfinite(limit).any():
+        return None
+    # The plant clips to the limit exactly; a relative margin absorbs the rate limiter's sums.
+    at_limit = np.abs(log.tau_applied) >= limit * (1.0 - 1e-9)
+    share = at_limit.mean(axis=0)
+    worst = int(np.argmax(share))
+    if not share[worst] > SATURATED_SHARE:
+        return None
+    joints = ", ".join(
+        f"{model.joint_names[j]} {100 * share[j]:.0f} %"
+        for j in np.flatnonzero(share > SATURATED_SHARE)
+    )
+    return (
+        f"{name}: torque at its limit for most of the run ({joints} of the ticks); the gains "
+        "are too high for this robot's torque limits, lower them"
+    )
 
 
 def build_plant(
@@ -495,6 +572,8 @@ def joint_trajectory(kind: JointTrajectoryKind, model: RobotModel, duration: flo
     home, target, half = model.home, joint_target(model), duration / 2
     limits = model.limits
     delta = target - home
+    if kind is JointTrajectoryKind.STEP:
+        return Setpoint(target)  # the setup starts the arm at home: a step of `delta`
     if kind is JointTrajectoryKind.QUINTIC:
         return QuinticTrajectory(home, target, half, limits=limits)
     if kind is JointTrajectoryKind.TRAPEZOID:

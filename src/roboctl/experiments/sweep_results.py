@@ -16,6 +16,7 @@ from pathlib import Path
 from types import TracebackType
 from typing import BinaryIO
 
+from roboctl.experiments.output_folder import open_for_append
 from roboctl.experiments.scenario import ScenarioError
 from roboctl.experiments.sweep_record import RunRecord
 
@@ -79,7 +80,8 @@ class SweepResultsFile:
                 records.setdefault(record.run_id, record)
                 kept += len(tail)
         if kept != len(data) or tail:
-            with self.path.open("r+b") as file:
+            flags = os.O_RDWR | getattr(os, "O_NOFOLLOW", 0)
+            with os.fdopen(os.open(self.path, flags), "r+b") as file:
                 file.truncate(kept)
                 if kept and tail and kept == len(data):
                     file.seek(kept)
@@ -92,7 +94,7 @@ class SweepResultsFile:
         """Write one record as one line and force it to disk before returning."""
         if self._file is None:
             created = not self.path.exists()
-            self._file = self.path.open("ab")
+            self._file = os.fdopen(open_for_append(self.path), "ab")
             if created:
                 _fsync_directory(self.path.parent)  # so the new file's name survives a crash
         self._file.write(record.to_json().encode() + b"\n")

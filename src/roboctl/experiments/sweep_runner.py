@@ -10,14 +10,20 @@ The output folder holds three files:
 
 An interrupted sweep (Ctrl-C, ``kill -9``, a lost machine) continues with ``resume=True``:
 finished runs are read back and skipped, a torn last line is dropped and that run redone.
+
+One sweep at a time writes a folder: it holds an exclusive lock on ``.sweep.lock`` there
+(released by the operating system when the process ends, however it ends), and a second
+sweep into the same folder is refused at once instead of running every point again.
 """
 
 from __future__ import annotations
 
+import fcntl
 import json
 import logging
 import os
-from collections.abc import Mapping
+from collections.abc import Iterator, Mapping
+from contextlib import contextmanager
 from pathlib import Path
 from typing import Any, NamedTuple
 
@@ -31,6 +37,7 @@ from rich.progress import (
     TimeRemainingColumn,
 )
 
+from roboctl.experiments.output_folder import prepare_output_folder, replace_file
 from roboctl.experiments.scenario import ScenarioError
 from roboctl.experiments.sweep import Sweep, load_sweep
 from roboctl.experiments.sweep_backends import SweepBackend
@@ -42,6 +49,7 @@ from roboctl.experiments.sweep_summary import SweepSummary
 RESULTS_FILE = "results.jsonl"
 MANIFEST_FILE = "sweep.json"
 SUMMARY_FILE = "summary.json"
+LOCK_FILE = ".sweep.lock"
 
 _log = logging.getLogger(__name__)
 
@@ -92,9 +100,22 @@ def run_sweep(
         ScenarioError: For invalid points, an ``out_dir`` holding results without ``resume``,
             or results of a sweep with a different base scenario.
     """
+    out = prepare_output_folder(out_dir)
+    with _only_sweep_in(out):
+        return _run_claimed(sweep, out, backend, workers, resume, progress, address, console)
+
+
+def _run_claimed(
+    sweep: Sweep,
+    out: Path,
+    backend: SweepBackend,
+    workers: int | None,
+    resume: bool,
+    progress: bool,
+    address: str | None,
+    console: Console | None,
+) -> SweepResult:
     points = sweep.points
-    out = Path(out_dir)
-    out.mkdir(parents=True, exist_ok=True)
     store = SweepResultsFile(out / RESULTS_FILE)
     _claim(out, sweep, resume)
     finished = store.recover() if resume else {}
@@ -180,13 +201,45 @@ def sweep_command(
 # ----------------------------------------------------------------------------- internals
 
 
+@contextmanager
+def _only_sweep_in(out: Path) -> Iterator[None]:
+    """Hold the folder's sweep lock, or refuse at once if another sweep holds it."""
+    fd = os.open(out / LOCK_FILE, os.O_RDWR | os.O_CREAT | getattr(os, "O_NOFOLLOW", 0), 0o644)
+    try:
+        try:
+            fcntl.flock(fd, fcntl.LOCK_EX | fcntl.LOCK_NB)
+        except BlockingIOError:
+            raise ScenarioError(
+                [
+                    f"out: another sweep is writing to {out}; wait for it to end or choose "
+                    "another folder"
+                ]
+            ) from None
+        yield
+    finally:
+        os.close(fd)  # closing releases the lock
+
+
 def _claim(out: Path, sweep: Sweep, resume: bool) -> None:
     """Check ``out`` may take this sweep's results, then record the sweep definition there."""
     results = out / RESULTS_FILE
     manifest = out / MANIFEST_FILE
-    if not resume and results.exists() and results.stat().st_size:
+    for own in (results, manifest, out / SUMMARY_FILE):
+        if own.is_dir():
+            raise ScenarioError(
+                [f"out: {own} is a folder; remove it (the sweep writes a file there)"]
+            )
+    holds_results = results.exists() and results.stat().st_size > 0
+    if not resume and holds_results:
         raise ScenarioError(
             [f"out: {out} already holds sweep results; resume it or choose an empty folder"]
+        )
+    if resume and holds_results and not manifest.exists():
+        raise ScenarioError(
+            [
+                f"out: {out} holds results but not {MANIFEST_FILE}, the definition that shows "
+                "they belong to this sweep; restore it or choose an empty folder"
+            ]
         )
     definition = _json_ready(sweep.to_dict())
     if resume and manifest.exists():
@@ -210,6 +263,4 @@ def _json_ready(data: Mapping[str, Any]) -> Any:
 
 def _write_json(path: Path, data: Any) -> None:
     """Write atomically: a crash leaves the old file or the new one, never half of one."""
-    partial = path.with_suffix(path.suffix + ".partial")
-    partial.write_text(json.dumps(data, indent=2) + "\n")
-    os.replace(partial, path)
+    replace_file(path, (json.dumps(data, indent=2) + "\n").encode())

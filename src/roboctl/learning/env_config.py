@@ -10,6 +10,7 @@ from typing import Any
 import numpy as np
 
 from roboctl.errors import UnknownName
+from roboctl.experiments.scenario import PlantKind
 from roboctl.learning.action_mode import ActionMode
 from roboctl.learning.domain_randomization import DomainRandomization
 from roboctl.learning.plant_parameters import PlantParameters
@@ -58,6 +59,11 @@ class EnvConfig:
         acceleration_scale: [rad/s²] that sets ``torque_scale`` on robots without published
             torque limits.
         plant: The plant when no randomisation is given (e.g. an unknown payload).
+        plant_kind: The single environment's physics: ``RIGID_BODY`` (default: the exact
+            rigid-body model, Pinocchio, semi-implicit Euler) or ``MUJOCO`` (MuJoCo's
+            integrator and joint model: the physics of the batched environments, which
+            always simulate MuJoCo and ignore this field). Choose ``MUJOCO`` to evaluate a
+            policy trained on the batch on the physics it was trained on.
         randomization: Per-episode plant distribution; ``None`` always uses ``plant``.
     """
 
@@ -79,11 +85,16 @@ class EnvConfig:
     acceleration_scale: float = 20.0
     plant: PlantParameters = PlantParameters()  # noqa: RUF009 (frozen: safe to share)
     randomization: DomainRandomization | None = None
+    plant_kind: PlantKind = PlantKind.RIGID_BODY
 
     def __post_init__(self) -> None:
         if self.robot not in BUILTIN_ROBOTS:
             raise UnknownName("robot", self.robot, BUILTIN_ROBOTS)
-        for name, kind in (("task", TaskKind), ("action_mode", ActionMode)):
+        for name, kind in (
+            ("task", TaskKind),
+            ("action_mode", ActionMode),
+            ("plant_kind", PlantKind),
+        ):
             if not isinstance(getattr(self, name), kind):
                 raise TypeError(
                     f"{name} must be a {kind.__name__} member, got {getattr(self, name)!r}; "
@@ -132,6 +143,7 @@ class EnvConfig:
         data = dataclasses.asdict(self)
         data["task"] = self.task.value
         data["action_mode"] = self.action_mode.value
+        data["plant_kind"] = self.plant_kind.value
         return json.dumps(data, indent=2, sort_keys=True)
 
     @classmethod
@@ -141,6 +153,8 @@ class EnvConfig:
             data: dict[str, Any] = json.loads(text)
             data["task"] = TaskKind(data["task"])
             data["action_mode"] = ActionMode(data["action_mode"])
+            # Documents written before the field existed were rigid-body runs.
+            data["plant_kind"] = PlantKind(data.get("plant_kind", PlantKind.RIGID_BODY.value))
             data["plant"] = PlantParameters(**data["plant"])
             if data.get("randomization") is not None:
                 data["randomization"] = DomainRandomization(

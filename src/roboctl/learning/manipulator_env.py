@@ -88,7 +88,10 @@ class ManipulatorEnv(gym.Env[Observation, Action]):
         )
         self.action_space = gym.spaces.Box(-1.0, 1.0, (n,), np.float32)
         self.plant: SimulatedPlant = self.config.plant.build(
-            self._description, self.model, timestep=self.config.plant_timestep
+            self._description,
+            self.model,
+            timestep=self.config.plant_timestep,
+            kind=self.config.plant_kind,
         )
         self.plant_parameters: PlantParameters = self.config.plant
         limits = self.model.limits
@@ -119,7 +122,10 @@ class ManipulatorEnv(gym.Env[Observation, Action]):
         if self.config.randomization is not None:
             self.plant_parameters = self.config.randomization.sample(rng)
             self.plant = self.plant_parameters.build(
-                self._description, self.model, timestep=self.config.plant_timestep
+                self._description,
+                self.model,
+                timestep=self.config.plant_timestep,
+                kind=self.config.plant_kind,
             )
         episode = Episode.sample(self.config, self.model, rng)
         self._trajectory = episode.trajectory

@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 from dataclasses import dataclass
+from typing import NamedTuple
 
 import numpy as np
 
@@ -15,6 +16,29 @@ from roboctl.plants.delayed_plant import DelayStart
 from roboctl.plants.plant import SimulatedPlant
 from roboctl.plants.rigid_body_plant import RigidBodyIntegrator
 from roboctl.plants.sensors import JointSensors
+
+
+class PlantArguments(NamedTuple):
+    """A :class:`PlantParameters` draw as plant-builder arguments: what
+    :func:`~roboctl.experiments.setup.build_plant` takes (and, per world, the batched plant's
+    :class:`~roboctl.batch.plant.WorldPerturbation`).
+
+    Attributes:
+        mass_scale: Factor on every body's mass and rotational inertia [-].
+        payload_kg: Point mass at the tool [kg], 0 for none.
+        friction: Viscous–Coulomb joint friction [N·m·s/rad, N·m]; ``None`` when both are 0.
+        sensors: Joint sensors with the noise [rad, rad/s] and its seed.
+        delay_ticks: Actuation delay [control ticks].
+        delay_start: What the drives apply until the first command has come through: zero
+            torque (a policy must not learn to lean on a phantom hold).
+    """
+
+    mass_scale: float
+    payload_kg: float
+    friction: ViscousCoulombFriction | None
+    sensors: JointSensors
+    delay_ticks: int
+    delay_start: DelayStart
 
 
 @dataclass(frozen=True, kw_only=True)
@@ -65,47 +89,62 @@ class PlantParameters:
         object.__setattr__(self, "delay_ticks", int(self.delay_ticks))
         object.__setattr__(self, "noise_seed", int(self.noise_seed))
 
+    def plant_arguments(self, dof: int) -> PlantArguments:
+        """These parameters as the plant builders' arguments for a robot of ``dof`` joints
+        (the one mapping: the single environment's plant and the batch's worlds use it)."""
+        friction = None
+        if self.viscous_friction > 0 or self.coulomb_friction > 0:
+            friction = ViscousCoulombFriction(
+                viscous=np.full(dof, self.viscous_friction),
+                coulomb=np.full(dof, self.coulomb_friction),
+            )
+        return PlantArguments(
+            mass_scale=self.mass_scale,
+            payload_kg=self.payload_mass,
+            friction=friction,
+            sensors=JointSensors(
+                position_noise_std=self.position_noise_std,
+                velocity_noise_std=self.velocity_noise_std,
+                seed=self.noise_seed,
+            ),
+            delay_ticks=self.delay_ticks,
+            delay_start=DelayStart.ZERO_TORQUE,
+        )
+
     def build(
         self,
         description: RobotDescription,
         model: RobotModel,
         *,
         timestep: float = 1e-3,
+        kind: PlantKind = PlantKind.RIGID_BODY,
         integrator: RigidBodyIntegrator = RigidBodyIntegrator.SEMI_IMPLICIT_EULER,
     ) -> SimulatedPlant:
-        """This plant, built by :func:`~roboctl.experiments.setup.build_plant`: a rigid-body
-        plant of ``model`` scaled and loaded, with these friction and sensors, behind a delay
-        when ``delay_ticks`` (the drives start disabled: a policy must not learn to lean on a
-        phantom hold).
+        """This plant, built by :func:`~roboctl.experiments.setup.build_plant` from
+        :meth:`plant_arguments`: ``model`` scaled and loaded, with these friction and
+        sensors, behind a delay when ``delay_ticks`` (the drives start disabled).
 
         Args:
             description: The robot ``model`` was built from.
             model: The nominal model the parameters are relative to (not modified).
             timestep: Integration step [s].
-            integrator: Integration scheme (semi-implicit Euler: 3-4× cheaper than RK4 and
-                energy-stable, which is what an RL sample budget wants).
+            kind: The physics (``EnvConfig.plant_kind``): the rigid-body model (default) or
+                MuJoCo (the batched environments' physics).
+            integrator: Integration scheme of the rigid-body plant (semi-implicit Euler: 3-4×
+                cheaper than RK4 and energy-stable, which is what an RL sample budget wants);
+                MuJoCo uses its own.
         """
-        friction = None
-        if self.viscous_friction > 0 or self.coulomb_friction > 0:
-            friction = ViscousCoulombFriction(
-                viscous=np.full(model.dof, self.viscous_friction),
-                coulomb=np.full(model.dof, self.coulomb_friction),
-            )
-        sensors = JointSensors(
-            position_noise_std=self.position_noise_std,
-            velocity_noise_std=self.velocity_noise_std,
-            seed=self.noise_seed,
-        )
+        arguments = self.plant_arguments(model.dof)
         return build_plant(
             description,
             model,
-            kind=PlantKind.RIGID_BODY,
+            kind=kind,
             timestep=timestep,
-            friction=friction,
-            mass_scale=self.mass_scale,
-            payload_kg=self.payload_mass,
-            sensors=sensors,
-            delay_ticks=self.delay_ticks,
-            delay_start=DelayStart.ZERO_TORQUE,
+            friction=arguments.friction,
+            mass_scale=arguments.mass_scale,
+            payload_kg=arguments.payload_kg,
+            sensors=arguments.sensors,
+            delay_ticks=arguments.delay_ticks,
+            delay_start=arguments.delay_start,
             integrator=integrator,
         )

@@ -2,7 +2,7 @@
 
 from __future__ import annotations
 
-import json
+import dataclasses
 from collections.abc import Callable
 from pathlib import Path
 
@@ -11,18 +11,12 @@ from numpy.typing import NDArray
 
 from roboctl.controllers.controller import Capability
 from roboctl.controllers.references import joint_reference
-from roboctl.learning.algorithm import Algorithm
 from roboctl.learning.env_config import EnvConfig
-from roboctl.learning.numpy_actor import NumpyActor
+from roboctl.learning.policy_file import load_policy
 from roboctl.learning.policy_interface import PolicyInterface
 from roboctl.models.builtin import load_robot
 from roboctl.models.robot_model import RobotModel
 from roboctl.types import FloatArray, Reference, RobotState, TorqueCommand
-
-#: The file next to every saved policy that says how to rebuild its environment.
-POLICY_METADATA = "policy.json"
-#: The policy archive :func:`roboctl.learning.train` writes at the end of training.
-POLICY_ARCHIVE = "policy.zip"
 
 Actor = Callable[[NDArray[np.float32]], FloatArray]
 
@@ -48,32 +42,36 @@ class PolicyController:
         self.model = interface.model
 
     @classmethod
-    def load(cls, path: str | Path, *, model: RobotModel | None = None) -> PolicyController:
-        """The controller of a policy saved by :func:`~roboctl.learning.train`.
+    def load(
+        cls,
+        path: str | Path,
+        *,
+        model: RobotModel | None = None,
+        trust_policy_code: bool = False,
+    ) -> PolicyController:
+        """The controller of a saved policy, read as data (no code in the files runs).
+
+        The actions keep the torque scale the policy was trained with, and a policy trained
+        for another robot than ``model`` is refused before anything runs.
 
         Args:
-            path: The training output folder, or a ``.zip`` in it (``policy.zip``, or
-                ``best_model.zip`` from the periodic evaluation).
-            model: The controller's model; default: the config's built-in robot.
+            path: The folder ``roboctl train --out`` wrote, a weights file in it
+                (``best_model.npz``), or a stable-baselines3 archive next to its
+                ``policy.json`` (see :func:`~roboctl.learning.policy_file.load_policy`).
+            model: The controller's model; default: the built-in robot it was trained for.
+            trust_policy_code: Let stable-baselines3 unpickle an archive (runs any code it
+                names); never needed for the folders ``roboctl train`` writes.
 
         Raises:
-            FileNotFoundError: If the archive or its ``policy.json`` is missing.
+            PolicyFileError: Naming the file or folder, for anything missing or malformed.
+            PolicyCodeRefused: For an archive holding pickled entries, unless trusted.
+            PolicyMismatch: For a ``model`` other than the robot the policy was trained for.
         """
-        path = Path(path)
-        archive = path / POLICY_ARCHIVE if path.is_dir() else path
-        metadata_path = archive.parent / POLICY_METADATA
-        for required in (archive, metadata_path):
-            if not required.is_file():
-                raise FileNotFoundError(
-                    f"no {required.name} at {required.parent}; pass the folder "
-                    "`roboctl train --out` wrote (it holds policy.zip and policy.json)"
-                )
-        metadata = json.loads(metadata_path.read_text())
-        algorithm = Algorithm(metadata["algorithm"])
-        config = EnvConfig.from_json(json.dumps(metadata["config"]))
-        model = model if model is not None else load_robot(config.robot)
-        sb3_model = _load_sb3(archive, algorithm)
-        return cls(NumpyActor.from_model(sb3_model, algorithm), PolicyInterface(config, model))
+        actor, description, source = load_policy(path, trust_policy_code=trust_policy_code)
+        model = model if model is not None else load_robot(description.robot)
+        description.check_runs_on(model, source)
+        config = dataclasses.replace(description.config, torque_scale=description.torque_scale)
+        return cls(actor, PolicyInterface(config, model))
 
     @property
     def config(self) -> EnvConfig:
@@ -101,11 +99,3 @@ class PolicyController:
         interface = self.interface
         u = interface.clipped_action(self.actor(interface.observe(state, ref)))
         return TorqueCommand(interface.torque(u, state, ref))
-
-
-def _load_sb3(archive: Path, algorithm: Algorithm) -> object:
-    # Imported here: stable-baselines3 pulls in torch, which only loading needs.
-    from stable_baselines3 import PPO, SAC
-
-    algorithm_class = SAC if algorithm is Algorithm.SAC else PPO
-    return algorithm_class.load(archive, device="cpu")

@@ -18,11 +18,33 @@ from roboctl.types import FloatArray, JointReference, RobotState
 
 #: Observation entries are clipped to ±this after scaling: bounded, and large errors saturate.
 OBSERVATION_BOUND = 10.0
+#: The observation's blocks, in order, each one entry per joint (saved with every policy, so
+#: a policy built on another layout is refused instead of fed the wrong inputs).
+OBSERVATION_LAYOUT = (
+    "q - q_home [rad]",
+    "v [rad/s]",
+    "q_ref - q [rad]",
+    "v_ref - v [rad/s]",
+    "v_ref [rad/s]",
+    "a_ref [rad/s^2]",
+)
 #: Scales [rad, rad/s, rad/s²] that bring the observation's blocks to order one.
 _POSITION_SCALE = 1.0
 _VELOCITY_SCALE = 2.0
 _VELOCITY_ERROR_SCALE = 1.0
 _ACCELERATION_SCALE = 10.0
+
+
+def observation_scales(config: EnvConfig) -> tuple[float, ...]:
+    """The divisor of each :data:`OBSERVATION_LAYOUT` block, in the block's unit."""
+    return (
+        _POSITION_SCALE,
+        _VELOCITY_SCALE,
+        config.error_scale,
+        _VELOCITY_ERROR_SCALE,
+        _VELOCITY_SCALE,
+        _ACCELERATION_SCALE,
+    )
 
 
 def resolved_torque_scale(config: EnvConfig, model: RobotModel) -> FloatArray:
@@ -39,6 +61,11 @@ def resolved_torque_scale(config: EnvConfig, model: RobotModel) -> FloatArray:
     inertia_based = config.acceleration_scale * np.diag(model.mass_matrix(model.home))
     limit = model.limits.torque_max
     return np.where(np.isfinite(limit), limit, inertia_based)
+
+
+def observation_size(dof: int) -> int:
+    """Length of the observation of a robot with ``dof`` joints."""
+    return len(OBSERVATION_LAYOUT) * dof
 
 
 class PolicyInterface:
@@ -70,17 +97,9 @@ class PolicyInterface:
         elif config.action_mode is ActionMode.RESIDUAL_COMPUTED_TORQUE:
             ct_gains = PDGains.from_natural_frequency(config.natural_frequency)
             self.base = ComputedTorqueController(model, ct_gains)
-        scales = (
-            _POSITION_SCALE,
-            _VELOCITY_SCALE,
-            config.error_scale,
-            _VELOCITY_ERROR_SCALE,
-            _VELOCITY_SCALE,
-            _ACCELERATION_SCALE,
-        )
-        self._inverse_scale = np.repeat(1.0 / np.asarray(scales), n)
+        self._inverse_scale = np.repeat(1.0 / np.asarray(observation_scales(config)), n)
         self._home = model.home.copy()
-        self._buffer = np.empty(6 * n)
+        self._buffer = np.empty(observation_size(n))
         self._n = n
 
     @property
@@ -91,7 +110,7 @@ class PolicyInterface:
     @property
     def observation_size(self) -> int:
         """Length of the observation vector."""
-        return 6 * self._n
+        return observation_size(self._n)
 
     def reset(self, state: RobotState) -> None:
         """Check ``state`` fits the model (DimensionMismatch if not) and reset the base."""
@@ -110,6 +129,32 @@ class PolicyInterface:
         buffer[4 * n : 5 * n] = ref.v
         buffer[5 * n :] = ref.a
         scaled = buffer * self._inverse_scale
+        bound = OBSERVATION_BOUND
+        return np.minimum(np.maximum(scaled, -bound), bound).astype(np.float32)
+
+    def observe_batch(
+        self,
+        q: FloatArray,
+        v: FloatArray,
+        q_ref: FloatArray,
+        v_ref: FloatArray,
+        a_ref: FloatArray,
+    ) -> NDArray[np.float32]:
+        """The observations [-] of N robots at once, one row each: :meth:`observe` of every
+        row (the same blocks, scales and clipping, so the same float32 values).
+
+        Args:
+            q: Measured positions [rad], (N, n).
+            v: Measured velocities [rad/s], (N, n).
+            q_ref: Reference positions [rad], (N, n).
+            v_ref: Reference velocities [rad/s], (N, n).
+            a_ref: Reference accelerations [rad/s²], (N, n).
+
+        Returns:
+            (N, observation_size) float32.
+        """
+        blocks = (q - self._home, v, q_ref - q, v_ref - v, v_ref, a_ref)
+        scaled = np.concatenate(blocks, axis=1) * self._inverse_scale
         bound = OBSERVATION_BOUND
         return np.minimum(np.maximum(scaled, -bound), bound).astype(np.float32)
 

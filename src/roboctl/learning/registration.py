@@ -3,17 +3,25 @@
 from __future__ import annotations
 
 import dataclasses
+import importlib
 
 import gymnasium as gym
 
 from roboctl.errors import UnknownName
 from roboctl.learning.action_mode import ActionMode
 from roboctl.learning.domain_randomization import DomainRandomization
+from roboctl.learning.env_backend import EnvBackend
 from roboctl.learning.env_config import EnvConfig
 from roboctl.learning.task_kind import TaskKind
 
 #: The entry point every id builds (``gymnasium.make`` imports it by name).
 ENTRY_POINT = "roboctl.learning.manipulator_env:ManipulatorEnv"
+#: The vector entry point of every id: ``gymnasium.make_vec(id, N)`` (whose default mode is
+#: the vector entry point when one is registered) builds the batched MuJoCo environment;
+#: ``vectorization_mode="sync"`` gives N single environments instead.
+VECTOR_ENTRY_POINT = "roboctl.batch.vector_env:BatchedManipulatorEnv"
+#: The module the GPU backend lives in (MuJoCo Warp, the ``gpu`` extra).
+GPU_BACKEND_MODULE = "roboctl.batch.warp_plant"
 
 #: Registered ids and their default configs (pass ``config=`` to ``gymnasium.make`` to change
 #: any field, e.g. ``dataclasses.replace(ENVIRONMENTS[id], robot="panda")``).
@@ -52,6 +60,7 @@ def register_environments() -> None:
         gym.register(
             id=env_id,
             entry_point=ENTRY_POINT,
+            vector_entry_point=VECTOR_ENTRY_POINT,
             kwargs={"config": config},
         )
 
@@ -68,17 +77,64 @@ def make_env(env_id: str, config: EnvConfig | None = None) -> gym.Env:
     return gym.make(env_id, config=config)
 
 
+def require_gpu_backend() -> None:
+    """Check that the GPU backend can load, before any long work.
+
+    Raises:
+        ImportError: When ``roboctl.batch.warp_plant`` is not importable.
+    """
+    try:
+        importlib.import_module(GPU_BACKEND_MODULE)  # it imports Warp
+    except ImportError as e:
+        raise ImportError(
+            f"the GPU backend needs {GPU_BACKEND_MODULE} importable ({e}; MuJoCo Warp: pip "
+            "install 'roboctl[gpu]', and a CUDA device); use the cpu backend "
+            "(EnvBackend.CPU_BATCH) here"
+        ) from e
+
+
 def make_vector_env(
-    env_id: str, num_envs: int, *, config: EnvConfig | None = None
-) -> gym.vector.SyncVectorEnv:
-    """``num_envs`` copies of ``env_id`` stepped in lock-step (``SyncVectorEnv``); seed them
-    with ``reset(seed=s)`` (copy ``i`` gets ``s + i``).
+    env_id: str,
+    num_envs: int,
+    *,
+    config: EnvConfig | None = None,
+    backend: EnvBackend = EnvBackend.SINGLE,
+) -> gym.vector.VectorEnv:
+    """``num_envs`` copies of ``env_id``; seed them with ``reset(seed=s)`` (copy ``i`` gets
+    ``s + i``).
+
+    Args:
+        env_id: A registered id.
+        num_envs: Copies, ≥ 1.
+        config: Replaces the id's default config.
+        backend: ``SINGLE``: single environments stepped in lock-step (``SyncVectorEnv``),
+            on ``config.plant_kind``'s physics (rigid-body by default); ``CPU_BATCH``: one
+            :class:`~roboctl.batch.vector_env.BatchedManipulatorEnv` (MuJoCo physics, its
+            thread pool). ``GPU`` is trained through the GPU backend's own module.
 
     Raises:
         UnknownName: For an id that is not registered.
         ValueError: For ``num_envs`` < 1.
+        TypeError: For a backend that is not an :class:`EnvBackend` member.
+        ImportError: For the GPU backend when it is not installed.
+        NotImplementedError: For the GPU backend otherwise (its module builds its batch).
     """
     if num_envs < 1:
         raise ValueError(f"num_envs must be at least 1, got {num_envs}")
-    env_config(env_id)
+    default = env_config(env_id)
+    if not isinstance(backend, EnvBackend):
+        raise TypeError(
+            f"backend must be an EnvBackend member, got {backend!r}; "
+            f"choose one of {', '.join(m.name for m in EnvBackend)}"
+        )
+    if backend is EnvBackend.CPU_BATCH:
+        from roboctl.batch.vector_env import BatchedManipulatorEnv
+
+        return BatchedManipulatorEnv(num_envs, config if config is not None else default)
+    if backend is EnvBackend.GPU:
+        require_gpu_backend()
+        raise NotImplementedError(
+            "make_vector_env builds CPU environments only; build the GPU batch with "
+            f"{GPU_BACKEND_MODULE}"
+        )
     return gym.vector.SyncVectorEnv([lambda: make_env(env_id, config) for _ in range(num_envs)])

@@ -100,7 +100,7 @@ def evaluate_policy(
     ``config`` (drawn with ``seed``) on ``plant``, and summarise with the standard metrics.
 
     Any controller works (a PolicyController or a classical law, for a baseline); it runs at
-    ``config.control_period`` on a rigid-body plant built from ``plant``.
+    ``config.control_period`` on a plant built from ``plant`` (of ``config.plant_kind``).
 
     Args:
         controller: The law to evaluate.
@@ -118,7 +118,7 @@ def evaluate_policy(
     for _ in range(episodes):
         episode = Episode.sample(config, model, rng)
         log = simulate(
-            plant.build(description, model, timestep=config.plant_timestep),
+            plant.build(description, model, timestep=config.plant_timestep, kind=config.plant_kind),
             controller,
             episode.trajectory,
             duration=config.episode_duration,

@@ -2,7 +2,7 @@
 
 from __future__ import annotations
 
-import json
+import dataclasses
 import logging
 import time
 from pathlib import Path
@@ -14,17 +14,36 @@ from stable_baselines3 import PPO, SAC
 from stable_baselines3.common.base_class import BaseAlgorithm
 from stable_baselines3.common.callbacks import BaseCallback, EvalCallback
 from stable_baselines3.common.env_util import make_vec_env
+from stable_baselines3.common.vec_env import VecEnv, VecMonitor
 
+from roboctl.experiments.scenario import PlantKind
 from roboctl.learning.algorithm import Algorithm
+from roboctl.learning.env_backend import EnvBackend
 from roboctl.learning.env_config import EnvConfig
-from roboctl.learning.policy_controller import POLICY_ARCHIVE, POLICY_METADATA
+from roboctl.learning.numpy_actor import NumpyActor
+from roboctl.learning.policy_file import (
+    POLICY_DESCRIPTION,
+    SB3_ARCHIVE,
+    PolicyDescription,
+    read_sb3_weights,
+    save_policy,
+    save_weights,
+)
 from roboctl.learning.progress import RichProgressCallback
-from roboctl.learning.registration import env_config, make_env, register_environments
+from roboctl.learning.registration import (
+    env_config,
+    make_env,
+    register_environments,
+    require_gpu_backend,
+)
+from roboctl.models.builtin import load_robot
 
 logger = logging.getLogger(__name__)
 
 #: Seed offset of the evaluation environment: it never replays a training episode.
 _EVAL_SEED_OFFSET = 10_000
+#: Where stable-baselines3's periodic evaluation saves the best model it has seen.
+_BEST_ARCHIVE = "best_model.zip"
 
 
 class TrainingResult(NamedTuple):
@@ -32,10 +51,11 @@ class TrainingResult(NamedTuple):
 
     Attributes:
         out_dir: The output folder (pass it to ``PolicyController.load``).
-        policy_path: The final policy (``policy.zip``).
-        best_policy_path: The best policy of the periodic evaluation (``best_model.zip``),
-            ``None`` if no evaluation ran.
-        metadata_path: ``policy.json``: algorithm, environment id, seed and config.
+        policy_path: The final policy's weights (``policy.npz``).
+        best_policy_path: The weights of the periodic evaluation's best policy
+            (``best_model.npz``), ``None`` if no evaluation ran.
+        metadata_path: ``policy.json``: the policy's description (architecture,
+            observation and action spaces, robot, environment config, algorithm, seed).
         steps: Environment steps trained.
         wall_time_s: Wall time of the training [s].
         last_eval_mean_reward: Mean return of the last periodic evaluation, ``None`` if none.
@@ -59,6 +79,7 @@ def train(
     *,
     config: EnvConfig | None = None,
     n_envs: int = 1,
+    backend: EnvBackend = EnvBackend.SINGLE,
     eval_every: int | None = None,
     eval_episodes: int = 3,
     progress_bar: bool = False,
@@ -68,9 +89,11 @@ def train(
 ) -> TrainingResult:
     """Train ``algo`` on ``env_id`` for ``steps`` environment steps and save the policy.
 
-    Writes ``policy.zip`` (final), ``best_model.zip`` and ``evaluations.npz`` (periodic
-    evaluation on a separately seeded environment) and ``policy.json`` (what
-    ``PolicyController.load`` needs) to ``out_dir``.
+    Writes the policy as data to ``out_dir``: ``policy.json`` (its description) and
+    ``policy.npz`` (the final weights), plus ``best_model.npz`` and ``evaluations.npz`` from
+    the periodic evaluation on a separately seeded environment; ``PolicyController.load``
+    reads these. stable-baselines3's own archives (``policy.zip``, ``best_model.zip``) are
+    kept for continuing training with it; roboctl runs them only when told to trust them.
 
     Residual policies start as exactly their base controller: the action head's weights and
     bias are zeroed, so the mean residual is 0 until learning moves it (residual policy
@@ -83,7 +106,14 @@ def train(
         out_dir: Output folder (created).
         seed: Seed of the algorithm and of the environments (copy ``i`` gets ``seed + i``).
         config: Replaces the id's default config (robot, plant, randomisation, ...).
-        n_envs: Environment copies stepped together (a DummyVecEnv).
+        n_envs: Environment copies stepped together.
+        backend: How the copies are simulated: ``SINGLE``, one ``ManipulatorEnv`` each in
+            SB3's ``DummyVecEnv``, on ``config.plant_kind``'s physics (rigid-body by
+            default); ``CPU_BATCH``, all in one batched MuJoCo plant
+            (:func:`~roboctl.batch.sb3.batched_vec_env`, MuJoCo's thread pool): the physics
+            is then MuJoCo, the periodic evaluation runs on a batch of one, and the saved
+            config says so (``plant_kind=MUJOCO``); ``GPU``, MuJoCo Warp (not driven by
+            ``train`` yet).
         eval_every: Evaluate every this many steps; default ``steps // 5``; 0 for never.
         eval_episodes: Episodes per evaluation.
         progress_bar: Show a rich progress bar on the terminal (for the CLI).
@@ -95,13 +125,28 @@ def train(
     Raises:
         UnknownName: For an unregistered id.
         ValueError: For a non-positive budget or copy count.
+        ImportError: For the GPU backend without ``roboctl.batch.warp_plant``.
+        NotImplementedError: For the GPU backend otherwise.
     """
     register_environments()
     if steps < 1 or n_envs < 1:
         raise ValueError(f"steps and n_envs must be positive, got steps={steps}, n_envs={n_envs}")
     if not isinstance(algo, Algorithm):
         raise TypeError(f"algo must be an Algorithm member (PPO or SAC), got {algo!r}")
+    if not isinstance(backend, EnvBackend):
+        raise TypeError(
+            f"backend must be an EnvBackend member, got {backend!r}; "
+            f"choose one of {', '.join(m.name for m in EnvBackend)}"
+        )
+    if backend is EnvBackend.GPU:
+        require_gpu_backend()
+        raise NotImplementedError(
+            "train() does not drive the GPU backend yet; use backend=EnvBackend.CPU_BATCH"
+        )
     config = config if config is not None else env_config(env_id)
+    if backend is EnvBackend.CPU_BATCH:
+        # The batch simulates MuJoCo whatever the config says: record the physics trained on.
+        config = dataclasses.replace(config, plant_kind=PlantKind.MUJOCO)
     out = Path(out_dir)
     out.mkdir(parents=True, exist_ok=True)
 
@@ -109,12 +154,22 @@ def train(
     def factory() -> gym.Env:
         return make_env(env_id, config)
 
-    env = make_vec_env(factory, n_envs=n_envs, seed=seed)
+    def vec_env(count: int, first_seed: int) -> VecEnv:
+        if backend is EnvBackend.CPU_BATCH:
+            from roboctl.batch.sb3 import batched_vec_env
+
+            # VecMonitor records the episode returns make_vec_env's Monitor records.
+            return VecMonitor(batched_vec_env(config, count, seed=first_seed))
+        return make_vec_env(factory, n_envs=count, seed=first_seed)
+
+    env = vec_env(n_envs, seed)
     eval_every = max(steps // 5, 1) if eval_every is None else eval_every
     callbacks: list[BaseCallback] = []
     evaluation: EvalCallback | None = None
+    eval_env: VecEnv | None = None
     if eval_every > 0:
-        eval_env = make_vec_env(factory, n_envs=1, seed=seed + _EVAL_SEED_OFFSET)
+        # One copy on the training backend: the evaluation sees the physics trained on.
+        eval_env = vec_env(1, seed + _EVAL_SEED_OFFSET)
         evaluation = EvalCallback(
             eval_env,
             n_eval_episodes=eval_episodes,
@@ -139,18 +194,28 @@ def train(
         wall_time = time.perf_counter() - start
     finally:
         torch.set_num_threads(threads)
-    policy_path = out / POLICY_ARCHIVE
-    model.save(policy_path)
-    metadata_path = out / POLICY_METADATA
-    metadata = {
-        "algorithm": algo.value,
-        "env_id": env_id,
-        "seed": seed,
-        "steps": steps,
-        "config": json.loads(config.to_json()),
-    }
-    metadata_path.write_text(json.dumps(metadata, indent=2))
-    best = out / "best_model.zip"
+        for vec in (env, eval_env):
+            if vec is not None:
+                vec.close()  # a batch's thread pool
+    # The archive lets stable-baselines3 continue training; what roboctl runs is the data.
+    model.save(out / SB3_ARCHIVE)
+    actor = NumpyActor.from_model(model, algo)
+    description = PolicyDescription.of(
+        actor,
+        config,
+        load_robot(config.robot),
+        algorithm=algo,
+        env_id=env_id,
+        seed=seed,
+        steps=steps,
+    )
+    policy_path = save_policy(out, actor, description)
+    # The evaluation's best model, saved by stable-baselines3 as an archive, as data too: its
+    # weights alone, read tensors-only (same architecture, so policy.json describes it).
+    best: Path | None = None
+    if evaluation is not None and (out / _BEST_ARCHIVE).is_file():
+        best = out / "best_model.npz"
+        save_weights(best, read_sb3_weights(out / _BEST_ARCHIVE, algo))
     last_reward = None
     if evaluation is not None and evaluation.evaluations_results:
         last_reward = float(sum(evaluation.evaluations_results[-1]) / eval_episodes)
@@ -158,8 +223,8 @@ def train(
     return TrainingResult(
         out_dir=out,
         policy_path=policy_path,
-        best_policy_path=best if best.is_file() else None,
-        metadata_path=metadata_path,
+        best_policy_path=best,
+        metadata_path=out / POLICY_DESCRIPTION,
         steps=steps,
         wall_time_s=wall_time,
         last_eval_mean_reward=last_reward,
@@ -190,8 +255,10 @@ def _build(
             device="cpu",
             verbose=0,
         )
-    # Rollouts of at most 1024 steps per copy, never longer than the budget.
-    n_steps = max(min(1024, steps // n_envs), 16)
+    # Rollouts of at most 1024 steps in all copies together, never longer than the budget:
+    # many copies collect the same rollout faster (same updates per sample as one copy),
+    # rather than fewer, larger rollouts (fewer policy updates in the same budget).
+    n_steps = max(min(1024, steps) // n_envs, 16)
     return PPO(
         "MlpPolicy",
         env,

@@ -6,9 +6,14 @@
 
 from __future__ import annotations
 
-from roboctl.logs.csv_writer import read_csv
-from roboctl.logs.export import LogFormat, default_path, export_log, model_for_log, parse_format
-from roboctl.logs.messages import LogExportError, MessagePlan, Topic
+from typing import TYPE_CHECKING
+
+from roboctl._lazy import lazy_exports
+
+if TYPE_CHECKING:
+    from roboctl.logs.csv_writer import read_csv
+    from roboctl.logs.export import LogFormat, default_path, export_log, model_for_log, parse_format
+    from roboctl.logs.messages import LogExportError, MessagePlan, Topic
 
 __all__ = [
     "LogExportError",
@@ -21,3 +26,5 @@ __all__ = [
     "parse_format",
     "read_csv",
 ]
+
+lazy_exports(__name__, __file__)

@@ -13,6 +13,7 @@ from typing import Any
 import numpy as np
 
 from roboctl.errors import RobotDescriptionError, UnknownName
+from roboctl.models.catalog import BUILTIN_CATALOG
 from roboctl.models.description import RobotDescription
 from roboctl.models.dh import DHConvention, DHFlange, DHLink, DHTable
 from roboctl.models.friction import SigmoidFriction
@@ -188,7 +189,7 @@ BUILTIN_ROBOTS: dict[str, RobotDescription] = {
         path=_file("planar2"),
         limits=JointLimits.unlimited(2),
         home=np.array([0.0, np.pi / 2]),
-        source="Slotine & Li, IJRR 1987 / Applied Nonlinear Control, Example 9.2",
+        source=BUILTIN_CATALOG["planar2"].source,
     ),
     "panda": RobotDescription(
         name="panda",
@@ -196,21 +197,21 @@ BUILTIN_ROBOTS: dict[str, RobotDescription] = {
         limits=PANDA_LIMITS,
         friction=PANDA_FRICTION,
         home=np.array([0.0, -np.pi / 4, 0.0, -3 * np.pi / 4, 0.0, np.pi / 2, np.pi / 4]),
-        source="Gaz et al., RA-L 2019 (identified inertia and friction); libfranka limits",
+        source=BUILTIN_CATALOG["panda"].source,
     ),
     "ur5": RobotDescription(
         name="ur5",
         path=_file("ur5"),
         limits=UR5_LIMITS,
         home=np.array([0.0, -np.pi / 2, np.pi / 2, -np.pi / 2, -np.pi / 2, 0.0]),
-        source="Universal Robots ROS 2 description (DH, masses, CoMs); cylinder inertias",
+        source=BUILTIN_CATALOG["ur5"].source,
     ),
     "iiwa14": RobotDescription(
         name="iiwa14",
         path=_file("iiwa14"),
         limits=IIWA14_LIMITS,
         home=np.array([0.0, np.pi / 6, 0.0, -np.pi / 2, 0.0, np.pi / 3, 0.0]),
-        source="MuJoCo Menagerie / Drake (CAD inertials); KUKA limits",
+        source=BUILTIN_CATALOG["iiwa14"].source,
     ),
 }
 

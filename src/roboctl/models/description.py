@@ -311,6 +311,11 @@ def _parse(description: RobotDescription) -> _Parsed:
 
 
 def _parse_file(path: Path | None) -> tuple[pin.Model, UrdfFile | None]:
+    if path is not None and path.is_dir():
+        raise RobotDescriptionError(
+            f"robot description {str(path)!r} is a folder; give the robot's file inside it "
+            "(MJCF .xml or URDF .urdf)"
+        )
     if path is None or not path.is_file():
         raise RobotDescriptionError(
             f"robot description {str(path)!r} does not exist; give the path of an MJCF "

@@ -77,13 +77,21 @@ class SigmoidFriction:
     phi1: FloatArray
     phi2: FloatArray
     phi3: FloatArray
-    _offset: FloatArray = field(init=False, repr=False, compare=False)
+    _half_phi1: FloatArray = field(init=False, repr=False, compare=False)
+    _half_phi2: FloatArray = field(init=False, repr=False, compare=False)
+    _half_shift: FloatArray = field(init=False, repr=False, compare=False)
+    _tanh_at_rest: FloatArray = field(init=False, repr=False, compare=False)
 
     def __post_init__(self) -> None:
         n = np.size(self.phi1)
         for name in ("phi1", "phi2", "phi3"):
             object.__setattr__(self, name, as_vector(name, getattr(self, name), n))
-        object.__setattr__(self, "_offset", self.phi1 / (1.0 + np.exp(-self.phi2 * self.phi3)))
+        # The hot path's constants: with 1 / (1 + e^-x) = (1 + tanh(x/2)) / 2,
+        # τ_f = φ1/2 [tanh(φ2 (q̇ + φ3) / 2) − tanh(φ2 φ3 / 2)].
+        object.__setattr__(self, "_half_phi1", 0.5 * self.phi1)
+        object.__setattr__(self, "_half_phi2", 0.5 * self.phi2)
+        object.__setattr__(self, "_half_shift", 0.5 * self.phi2 * self.phi3)
+        object.__setattr__(self, "_tanh_at_rest", np.tanh(self._half_shift))
 
     @property
     def dof(self) -> int:
@@ -92,5 +100,13 @@ class SigmoidFriction:
 
     def torque(self, v: FloatArray) -> FloatArray:
         """Friction torque [N·m] at joint velocities ``v`` [rad/s]."""
-        result: FloatArray = self.phi1 / (1.0 + np.exp(-self.phi2 * (v + self.phi3))) - self._offset
+        # The tanh form in five in-place NumPy calls (seven before): on a 7-vector each call
+        # costs a fixed ≈ 0.4 µs of overhead and the arithmetic nothing, so the count of
+        # calls is the cost. tanh also saturates without the overflow warning exp gives at
+        # large |q̇|.
+        result: FloatArray = self._half_phi2 * v
+        result += self._half_shift
+        np.tanh(result, out=result)
+        result -= self._tanh_at_rest
+        result *= self._half_phi1
         return result

@@ -242,6 +242,13 @@ class RobotModel:
         v = np.zeros(self.dof) if v is None else self.check_v(v)
         return DynamicsTerms(self, q, v)
 
+    def deferred_at(self, q: FloatArray, v: FloatArray) -> DynamicsTerms:
+        """:meth:`at` for a law's hot path at ``q`` [rad], ``v`` [rad/s]: the same terms, but
+        nothing is computed until one is first read (a law handing the terms to callees that
+        may need none pays nothing), and no argument checks (the caller guarantees float
+        vectors of the robot's length)."""
+        return DeferredDynamicsTerms(self, q, v)
+
     # ------------------------------------------------------------------ identification terms
 
     def torque_regressor(self, q: ArrayLike, v: ArrayLike, a: ArrayLike) -> FloatArray:
@@ -460,6 +467,35 @@ class DynamicsTerms:
             p = J_bar.T @ self.g
             self._osc[key] = OperationalSpaceTerms(Lambda, mu, p, J, J_bar, damping)
         return self._osc[key]
+
+
+class DeferredDynamicsTerms(DynamicsTerms):
+    """A :class:`DynamicsTerms` that runs Pinocchio only when a term is first read
+    (:meth:`RobotModel.deferred_at`); ``M`` [kg·m²] and ``h`` [N·m] too are computed on first
+    access, at ``q`` [rad] and ``v`` [rad/s]."""
+
+    def __init__(self, robot: RobotModel, q: FloatArray, v: FloatArray) -> None:
+        self._robot = robot
+        self._model = robot._model
+        self.q = q
+        self.v = v
+        self._g = None
+        self._C = None
+        self._M_inv = None
+        self._poses = {}
+        self._jacobians = {}
+        self._bias = {}
+        self._osc = {}
+
+    def __getattr__(self, name: str) -> FloatArray:
+        # Called only for attributes not set yet: M and h, filled from one computeAllTerms.
+        if name == "M":
+            self.M = _symmetric(self._data().M)
+            return self.M
+        if name == "h":
+            self.h = np.array(self._data().nle)
+            return self.h
+        raise AttributeError(f"{type(self).__name__!r} object has no attribute {name!r}")
 
 
 def damped_inverse(

@@ -9,7 +9,7 @@ import numpy as np
 
 from roboctl._validation import ArrayLike, as_vector
 from roboctl.capability import Capability
-from roboctl.plants.plant import SimulatedPlant
+from roboctl.plants.plant import Brakes, SimulatedPlant
 from roboctl.types import FloatArray, RobotState, SensorReading
 
 
@@ -92,3 +92,22 @@ class DelayedPlant:
     def ground_truth(self) -> RobotState:
         """Exact state of the wrapped plant (tests and metrics only)."""
         return self.plant.ground_truth()
+
+    # The brakes act on the joints, not through the drive: no delay.
+    @property
+    def brakes_engaged(self) -> bool:
+        """Whether the wrapped plant's brakes hold the joints."""
+        return self._brakes().brakes_engaged
+
+    def engage_brakes(self) -> None:
+        """Engage the wrapped plant's brakes (at once: they bypass the delayed drive)."""
+        self._brakes().engage_brakes()
+
+    def release_brakes(self) -> None:
+        """Release the wrapped plant's brakes."""
+        self._brakes().release_brakes()
+
+    def _brakes(self) -> Brakes:
+        if not isinstance(self.plant, Brakes):
+            raise TypeError(f"the delayed plant {type(self.plant).__name__} has no brakes")
+        return self.plant

@@ -29,23 +29,21 @@ from roboctl.types import FloatArray, RobotState, SensorReading
 _mj_step = mujoco.mj_step
 
 
-def _clip_ufunc() -> Callable[[FloatArray, FloatArray, FloatArray], FloatArray]:
-    """The clip ufunc itself: ``np.clip``'s Python-level dispatch costs 2 µs on a 7-vector,
-    four times the ufunc (NumPy 2 keeps it in ``numpy._core``, NumPy 1 in ``numpy.core``)."""
+def _clip_ufunc() -> Callable[..., FloatArray]:
+    """The clip ufunc itself, ``(x, low, high[, out])``: ``np.clip``'s Python-level dispatch
+    costs 2 µs on a 7-vector, four times the ufunc (NumPy 2 keeps it in ``numpy._core``,
+    NumPy 1 in ``numpy.core``)."""
     for module in ("numpy._core.umath", "numpy.core.umath"):
         try:
-            return cast(
-                Callable[[FloatArray, FloatArray, FloatArray], FloatArray],
-                importlib.import_module(module).clip,
-            )
+            return cast(Callable[..., FloatArray], importlib.import_module(module).clip)
         except (ImportError, AttributeError):  # pragma: no cover - other NumPy layouts
             continue
     return np.clip  # pragma: no cover
 
 
 _clip = _clip_ufunc()
-#: ``‖q̇‖²`` [rad²/s²] past which a simulation has blown up (any joint past the plausible speed).
-_MAX_SPEED_SQUARED = MAX_PLAUSIBLE_SPEED**2
+_isfinite = math.isfinite
+_hypot = math.hypot
 
 
 class MujocoIntegrator(enum.Enum):
@@ -67,6 +65,12 @@ class MujocoPlant:
     Friction: a :class:`ViscousCoulombFriction` is handed to MuJoCo's joint damping (implicit
     in the ``IMPLICIT*`` integrators) and frictionloss (a proper stick-slip constraint); any
     other law (e.g. Gaz's sigmoid for the Panda) is applied as ``-τ_f(q̇)`` at every plant step.
+
+    Brakes (:class:`~roboctl.plants.plant.Brakes`): engaged, each joint is locked where it is
+    by MuJoCo's joint-limit constraint with both limits at the current position — a stiff,
+    damped lock the constraint solver holds without creep (the Panda leaning forward with zero
+    torque sags 0.7 mrad and then stays put; a brake modelled as frictionloss at the rated
+    torque creeps 0.03 rad/s). Released (and at every ``reset``) the file's limits return.
 
     Args:
         description: The robot (the same description the controller's model is built from).
@@ -156,6 +160,7 @@ class MujocoPlant:
         self._bad_qacc = d.warning[mujoco.mjtWarning.mjWARN_BADQACC]
         self._q = self._qpos.copy()
         self._v = self._qvel.copy()
+        self._t = float(d.time)  # of the latest reading (and of _q, _v)
         self._wrench: FloatArray | None = None
         self._tool_site = mujoco.mj_name2id(m, mujoco.mjtObj.mjOBJ_SITE, description.tool_frame)
         self.environment: tuple[ContactSurface, ...] = tuple(environment)
@@ -172,6 +177,11 @@ class MujocoPlant:
         self._tool_wrench = np.zeros(6)
         self._jacp = np.zeros((3, m.nv))
         self._jacr = np.zeros((3, m.nv))
+        # The file's limits, restored when the brakes (which borrow the limit constraint) let go.
+        self._free_range = m.jnt_range.copy()
+        self._free_limited = m.jnt_limited.copy()
+        self._joint_qpos = np.array(m.jnt_qposadr)
+        self._brakes_engaged = False
 
     # ------------------------------------------------------------------------- protocol
 
@@ -194,6 +204,7 @@ class MujocoPlant:
         """Reset to ``(q [rad], v [rad/s])`` at time 0 and re-seed the sensor noise."""
         q = as_vector("q", q, self._dof)
         v = np.zeros(self._dof) if v is None else as_vector("v", v, self._dof)
+        self.release_brakes()
         mujoco.mj_resetData(self._model, self._data)
         self._data.qpos[:] = q
         self._data.qvel[:] = v
@@ -211,34 +222,62 @@ class MujocoPlant:
         """Hold joint torques ``tau`` [N·m] (clipped to the limits) for ``substeps`` steps."""
         if type(tau) is not np.ndarray or tau.shape != self._shape or tau.dtype != np.float64:
             tau = as_vector("tau", tau, self._dof)
-        # One dot product catches NaN and infinities (the exact check runs only then, so
-        # huge-but-finite torques are clipped rather than refused).
-        elif not math.isfinite(tau.dot(tau)) and not np.isfinite(tau).all():
+        # The sum is NaN or inf whenever an entry is (summing the Python floats costs no more
+        # than a dot product and less than a NumPy reduction); the exact check runs only then,
+        # so huge-but-finite torques are clipped rather than refused.
+        elif not _isfinite(sum(tau.tolist())) and not np.isfinite(tau).all():
             raise NonFiniteValue("tau", tau)
-        applied = _clip(tau, self._torque_min, self.torque_max)
-        m, d, qvel = self._model, self._data, self._qvel
+        m, d, qvel, qfrc_applied = self._model, self._data, self._qvel, self._qfrc_applied
         warnings_before = self._bad_qacc.number
-        interacting = self._wrench is not None or bool(self.environment)
-        if self._explicit_friction is None and not interacting:
-            self._qfrc_applied[:] = applied
+        if self._explicit_friction is None and self._wrench is None and not self.environment:
+            # Clipped straight into MuJoCo's input; the reading gets its own copy.
+            _clip(tau, self._torque_min, self.torque_max, qfrc_applied)
+            applied = qfrc_applied.copy()
             _mj_step(m, d, substeps)
         else:
+            applied = _clip(tau, self._torque_min, self.torque_max)
+            interacting = self._wrench is not None or bool(self.environment)
             for _ in range(substeps):
                 if self._explicit_friction is None:
-                    self._qfrc_applied[:] = applied
+                    qfrc_applied[:] = applied
                 else:
-                    self._qfrc_applied[:] = applied - self._explicit_friction.torque(qvel)
+                    qfrc_applied[:] = applied - self._explicit_friction.torque(qvel)
                 if interacting:
                     self._apply_tool_wrench(self._interaction_wrench())
-                mujoco.mj_step(m, d)
+                _mj_step(m, d)
         self._tau_applied = applied
         if self._bad_qacc.number != warnings_before:
             # MuJoCo has already reset the data; report the state before the failed step.
             raise SimulationDiverged("MuJoCo bad qacc", d.time, self._q, self._v)
-        # One dot product and one comparison catch NaN too (NaN < x is False).
-        if not qvel.dot(qvel) < _MAX_SPEED_SQUARED:
+        # ‖q̇‖ from the Python floats (half the cost of a NumPy dot on a 7-vector); NaN fails
+        # the comparison, so a non-finite velocity is caught too.
+        if not _hypot(*qvel.tolist()) < MAX_PLAUSIBLE_SPEED:
             raise SimulationDiverged("non-finite or runaway velocity", d.time, d.qpos, qvel)
         return self._read()
+
+    @property
+    def brakes_engaged(self) -> bool:
+        """Whether the brakes lock the joints."""
+        return self._brakes_engaged
+
+    def engage_brakes(self) -> None:
+        """Lock every joint at its current position (a joint still moving is stopped by the
+        lock's constraint force within its ~20 ms time constant)."""
+        m = self._model
+        q = self._qpos[self._joint_qpos]
+        m.jnt_range[:, 0] = q
+        m.jnt_range[:, 1] = q
+        m.jnt_limited[:] = 1
+        self._brakes_engaged = True
+
+    def release_brakes(self) -> None:
+        """Unlock the joints: the file's position limits again."""
+        if not self._brakes_engaged:
+            return
+        m = self._model
+        m.jnt_range[:] = self._free_range
+        m.jnt_limited[:] = self._free_limited
+        self._brakes_engaged = False
 
     def set_external_wrench(self, wrench: ArrayLike | None) -> None:
         """Apply a constant wrench to the tool from now on (``None`` removes it).
@@ -311,7 +350,7 @@ class MujocoPlant:
 
     def ground_truth(self) -> RobotState:
         """Exact simulated state (tests and metrics only)."""
-        return RobotState(t=float(self._data.time), q=self._q, v=self._v)
+        return RobotState(self._t, self._q, self._v)
 
     # ----------------------------------------------------------------- for cross-checks
 
@@ -332,22 +371,26 @@ class MujocoPlant:
         mujoco.mj_forward(self._model, self._data)
         self._q, self._v = self._data.qpos.copy(), self._data.qvel.copy()
 
+    @property
+    def mj_model(self) -> mujoco.MjModel:
+        """The compiled MjModel with this plant's perturbations (masses, payload, friction,
+        timestep, actuation off): what ``roboctl.batch`` steps many of. Never for controllers."""
+        return self._model
+
     # -------------------------------------------------------------------------- internals
 
     def _read(self) -> SensorReading:
         # Fresh copies each step; the arrays handed out are never written to afterwards.
-        d = self._data
-        self._q, self._v = self._qpos.copy(), self._qvel.copy()
-        if self._ideal_sensors:
-            q, v = self._q, self._v
-        else:
-            q, v = self.sensors.measure(self._q, self._v, self._rng)
+        q = self._q = self._qpos.copy()
+        v = self._v = self._qvel.copy()
+        if not self._ideal_sensors:
+            q, v = self.sensors.measure(q, v, self._rng)
         wrench = None
         if self.force_sensor is not None and self._ft_rng is not None:
             wrench = self.force_sensor.measure(self._tool_wrench, self._ft_rng)
-        return SensorReading(
-            t=float(d.time), q=q, v=v, tau_applied=self._tau_applied, wrench=wrench
-        )
+        t = self._t = float(self._data.time)
+        # Positional: a NamedTuple built from keywords costs twice as much.
+        return SensorReading(t, q, v, self._tau_applied, wrench)
 
     def __repr__(self) -> str:
         return f"MujocoPlant({self.name!r}, dof={self._dof}, timestep={self.timestep})"

@@ -1,5 +1,6 @@
 """The robot boundary: the Plant protocol (what the engine drives — a simulator, or a robot
-behind a link) and SimulatedPlant (a plant that also knows the exact state)."""
+behind a link), SimulatedPlant (a plant that also knows the exact state) and Brakes (a plant
+whose joints can be braked)."""
 
 from __future__ import annotations
 
@@ -75,4 +76,24 @@ class SimulatedPlant(Plant, Protocol):
 
     def ground_truth(self) -> RobotState:
         """The exact state (arrays never written to afterwards)."""
+        ...
+
+
+@runtime_checkable
+class Brakes(Protocol):
+    """A plant with joint brakes: once engaged they hold every joint where it is, whatever
+    torque is commanded, as a robot's holding brakes do (the safety layer's ``STOPPED``
+    state engages them; :meth:`Plant.reset` releases them)."""
+
+    @property
+    def brakes_engaged(self) -> bool:
+        """Whether the brakes hold the joints."""
+        ...
+
+    def engage_brakes(self) -> None:
+        """Hold every joint at its current position from the next step on."""
+        ...
+
+    def release_brakes(self) -> None:
+        """Free the joints again (the commanded torque moves them)."""
         ...

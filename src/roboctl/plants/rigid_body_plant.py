@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import enum
+import math
 
 import numpy as np
 import pinocchio as pin
@@ -31,6 +32,9 @@ class RigidBodyPlant:
 
     The plant to test a control law against the claim theory makes for it: on this plant, the
     controller's model is exact unless a perturbed copy is given to one side.
+
+    Brakes (:class:`~roboctl.plants.plant.Brakes`) are ideal: engaged, every joint stops
+    where it is (``q̇ = 0``, ``q`` held) whatever the torque; ``reset`` releases them.
 
     Args:
         model: The dynamics to simulate (use :meth:`RobotModel.perturbed` for model error).
@@ -73,6 +77,7 @@ class RigidBodyPlant:
         self._q = model.home.copy()
         self._v = np.zeros(self._dof)
         self._tau_applied = np.zeros(self._dof)
+        self._brakes_engaged = False
 
     @property
     def dof(self) -> int:
@@ -102,12 +107,32 @@ class RigidBodyPlant:
         self._steps = 0
         self._rng = self.sensors.generator()
         self._tau_applied = np.zeros(self._dof)
+        self._brakes_engaged = False
         return self._read()
+
+    @property
+    def brakes_engaged(self) -> bool:
+        """Whether the brakes lock the joints."""
+        return self._brakes_engaged
+
+    def engage_brakes(self) -> None:
+        """Lock every joint where it is (an ideal brake: the motion stops at once)."""
+        self._brakes_engaged = True
+        self._v = np.zeros(self._dof)
+
+    def release_brakes(self) -> None:
+        """Unlock the joints."""
+        self._brakes_engaged = False
 
     def step(self, tau: ArrayLike, substeps: int = 1) -> SensorReading:
         """Hold joint torques ``tau`` [N·m] (clipped to the limits) for ``substeps`` steps."""
         tau = as_vector("tau", tau, self._dof)
         tau = np.minimum(np.maximum(tau, -self.torque_max), self.torque_max)
+        if self._brakes_engaged:  # locked: time passes, nothing moves
+            self._steps += substeps
+            self._t = self._steps * self._timestep
+            self._tau_applied = tau
+            return self._read()
         q, v = self._q, self._v
         for _ in range(substeps):
             if self.integrator is RigidBodyIntegrator.RK4:
@@ -115,7 +140,7 @@ class RigidBodyPlant:
             else:
                 v = v + self._timestep * self._acceleration(q, v, tau)
                 q = q + self._timestep * v
-            if not np.abs(v).max() < MAX_PLAUSIBLE_SPEED:  # False for NaN too
+            if not _plausible(v):
                 raise SimulationDiverged(
                     "non-finite or runaway velocity", self._t, self._q, self._v
                 )
@@ -158,7 +183,20 @@ class RigidBodyPlant:
             q, v = self._q, self._v
         else:
             q, v = self.sensors.measure(self._q, self._v, self._rng)
-        return SensorReading(t=self._t, q=q, v=v, tau_applied=self._tau_applied)
+        # Positional: a NamedTuple built from keywords costs twice as much.
+        return SensorReading(self._t, q, v, self._tau_applied)
 
     def __repr__(self) -> str:
         return f"RigidBodyPlant({self.name!r}, dof={self._dof}, timestep={self._timestep})"
+
+
+def _plausible(v: FloatArray) -> bool:
+    """Whether every joint speed is below :data:`MAX_PLAUSIBLE_SPEED` (False for NaN), on the
+    Python floats: less than half the cost of ``np.abs(v).max()`` on a 7-vector. The sum is NaN
+    or inf whenever an entry is (or when entries are far beyond the bound anyway)."""
+    values = v.tolist()
+    return (
+        math.isfinite(sum(values))
+        and min(values) > -MAX_PLAUSIBLE_SPEED
+        and max(values) < MAX_PLAUSIBLE_SPEED
+    )

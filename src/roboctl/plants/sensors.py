@@ -77,12 +77,17 @@ class JointSensors:
         self, q: FloatArray, v: FloatArray, rng: np.random.Generator
     ) -> tuple[FloatArray, FloatArray]:
         """Sensor readings ``(q_meas [rad], v_meas [rad/s])`` of the true ``(q, v)``."""
-        q_meas = q.copy()
-        v_meas = v.copy()
+        # New arrays either way, each made once: by the noise's addition or the encoder's
+        # rounding where there is one (the same arithmetic as a copy and ``+=``), else a copy.
+        q_meas = q
         if self.position_noise_std > 0:
-            q_meas += rng.normal(0.0, self.position_noise_std, q.shape)
+            q_meas = q + rng.normal(0.0, self.position_noise_std, q.shape)
         if self.encoder_resolution > 0:
             q_meas = np.round(q_meas / self.encoder_resolution) * self.encoder_resolution
+        if q_meas is q:
+            q_meas = q.copy()
         if self.velocity_noise_std > 0:
-            v_meas += rng.normal(0.0, self.velocity_noise_std, v.shape)
+            v_meas = v + rng.normal(0.0, self.velocity_noise_std, v.shape)
+        else:
+            v_meas = v.copy()
         return q_meas, v_meas

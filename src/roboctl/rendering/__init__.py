@@ -6,17 +6,22 @@
 - :func:`replay` — a saved run shown in the viewer, paced in real time.
 """
 
-from roboctl.rendering._gl import APT_PACKAGES, RenderingUnavailable, select_gl_backend
-from roboctl.rendering.scene import FORCE_ARROW_M_PER_N, RenderScene, SceneError
-from roboctl.rendering.video import OffscreenRenderer, render_frames, render_video
-from roboctl.rendering.viewer import (
-    NoDisplay,
-    PausableClock,
-    has_display,
-    replay,
-    setup_environment,
-    view_run,
-)
+from typing import TYPE_CHECKING
+
+from roboctl._lazy import lazy_exports
+
+if TYPE_CHECKING:
+    from roboctl.rendering._gl import APT_PACKAGES, RenderingUnavailable, select_gl_backend
+    from roboctl.rendering.scene import FORCE_ARROW_M_PER_N, RenderScene, SceneError
+    from roboctl.rendering.video import OffscreenRenderer, render_frames, render_video
+    from roboctl.rendering.viewer import (
+        NoDisplay,
+        PausableClock,
+        has_display,
+        replay,
+        setup_environment,
+        view_run,
+    )
 
 __all__ = [
     "APT_PACKAGES",
@@ -35,3 +40,5 @@ __all__ = [
     "setup_environment",
     "view_run",
 ]
+
+lazy_exports(__name__, __file__)

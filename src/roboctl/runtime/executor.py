@@ -68,7 +68,7 @@ from roboctl.controllers.controller import (
 )
 from roboctl.errors import CapabilityMissing, CommunicationFault, DimensionMismatch
 from roboctl.estimators.estimator import Estimator
-from roboctl.plants.plant import Plant, SimulatedPlant
+from roboctl.plants.plant import Brakes, Plant, SimulatedPlant
 from roboctl.runtime.pacing import (
     AppliedRealTime,
     Pacer,
@@ -506,6 +506,10 @@ class EngineRun:
         )
         for s in scheduled:
             s.layer.reset(self.state)
+        self._guard = _safety_layer(engine)
+        if self._guard is not None:
+            # The safety layer's STOPPED engages the plant's brakes, as a robot's does.
+            self._guard.bind_brakes(plant if isinstance(plant, Brakes) else None)
         self._pacer = Pacer(options.pacing, clock_ns=engine.clock_ns) if options else None
         # Every layer due every tick, each holding its upstream: the lean loop (simulate's
         # case, a Gymnasium step, a single-rate real-time servo).
@@ -515,6 +519,7 @@ class EngineRun:
         )
         self._stamps: list[int] = []
         self._stamped_ticks: list[int] = []  # in real time, which tick each row of stamps is
+        self._servo_stamps: list[int] = []  # advance()'s: servo start, end, deadline, tick's
         self._wall_start = engine.clock_ns()
         period_ns = 1e9 / engine.base_rate_hz
         # The first deadline one period ahead, so that setting up does not make tick 0 late.
@@ -560,11 +565,13 @@ class EngineRun:
         period_ns = 1e9 / base
         layer_period_ns = [1e9 / r for r in rates]
         latest, previous, ramps = self._latest, self._previous, self._ramps
-        servo_update, servo_record = layers[-1], self._recorders[-1].record
+        servo_update = layers[-1]
+        # The servo's and the tick's timing, six clock readings a tick in one flat list (two
+        # method calls fewer a tick), handed to their recorders by _summarise_stamps.
+        stamp = self._servo_stamps.append
         servo_ns = round(layer_period_ns[-1])
         produced_at, last_release = self._produced_at, self._last_release
         recorders = self._recorders
-        tick_recorder = self._tick_recorder
         log = self._log
         truth = engine._truth
         tool_wrench = engine._tool_wrench
@@ -610,7 +617,7 @@ class EngineRun:
             # The servo runs every base tick.
             start = clock()
             output = servo_update(t, state, upstream)
-            servo_record(start, clock(), tick_deadline if real_time else start + servo_ns)
+            servo_end = clock()
             if not isinstance(output, TorqueCommand):
                 raise _not_a_torque(output)
             command = output
@@ -619,14 +626,24 @@ class EngineRun:
             try:
                 reading = step(command.tau, substeps)
             except CommunicationFault as e:
-                tick_recorder.record(wake, clock(), tick_deadline)
+                stamp(start)
+                stamp(servo_end)
+                stamp(tick_deadline if real_time else start + servo_ns)
+                stamp(wake)
+                stamp(clock())
+                stamp(tick_deadline)
                 self._end_on_fault(e, reading)
                 k += 1
                 break
             if log is not None:
                 log.applied(reading.tau_applied)
             finish = clock()
-            tick_recorder.record(wake, finish, tick_deadline)
+            stamp(start)
+            stamp(servo_end)
+            stamp(tick_deadline if real_time else start + servo_ns)
+            stamp(wake)
+            stamp(finish)
+            stamp(tick_deadline)
             k += 1
             if real_time and finish > tick_deadline:
                 held = k
@@ -704,8 +721,15 @@ class EngineRun:
         self.reading, self.state = reading, state
         return reading
 
-    def _summarise_lockstep(self) -> None:
-        """Hand the flat clock readings of the lockstep loop to the timing recorders."""
+    def _summarise_stamps(self) -> None:
+        """Hand the flat clock readings of the lockstep loop (or the servo's and the tick's of
+        :meth:`advance`) to the timing recorders."""
+        if self._servo_stamps:
+            rows = len(self._servo_stamps) // 6
+            flat = np.array(self._servo_stamps[: rows * 6], dtype=np.int64).reshape(rows, 6)
+            self._servo_stamps.clear()
+            self._recorders[-1].extend(flat[:, 0], flat[:, 1], flat[:, 2])
+            self._tick_recorder.extend(flat[:, 3], flat[:, 4], flat[:, 5])
         if not self._stamps:
             return
         count = len(self._recorders)
@@ -743,7 +767,7 @@ class EngineRun:
 
     def finish(self, metadata: Mapping[str, Any] | None = None) -> ExecutorResult:
         """End the run: timing statistics and the log of the executed ticks."""
-        self._summarise_lockstep()
+        self._summarise_stamps()
         engine = self.engine
         wall_time = (engine.clock_ns() - self._wall_start) * 1e-9
         real_time = self.options is not None
@@ -780,6 +804,7 @@ class EngineRun:
             }
             if self.fault is not None:
                 info["fault"] = self.fault
+            info.update(_safety_metadata(self._guard))
             info.update(metadata or {})
             compute_s: FloatArray = self._recorders[-1].compute_ns.astype(float) * 1e-9
             controller = servo.controller if isinstance(servo, ControllerLayer) else servo
@@ -792,7 +817,7 @@ class EngineRun:
     @property
     def start_times_ns(self) -> FloatArray:
         """Wall-clock start [ns] of each executed base tick, on the engine's clock."""
-        self._summarise_lockstep()
+        self._summarise_stamps()
         return self._tick_recorder.start_ns.astype(float)
 
 
@@ -846,6 +871,32 @@ def _check_period(scheduled: ScheduledLayer, period: float) -> None:
         )
 
 
+def _safety_layer(engine: MultiRateExecutor) -> Any:
+    """The servo's :class:`~roboctl.runtime.safety.SafetyController`, or ``None``."""
+    from roboctl.runtime.safety import SafetyController  # the runtime's own wrapper
+
+    servo = engine.layers[-1].layer
+    controller = servo.controller if isinstance(servo, ControllerLayer) else servo
+    return controller if isinstance(controller, SafetyController) else None
+
+
+def _safety_metadata(guard: Any) -> dict[str, Any]:
+    """What the log records of the safety layer: whether the run had one, its final state,
+    its trips and when it engaged the brakes [s since the start; ``None``: never]."""
+    if guard is None:
+        return {"safety": False}
+    tick = guard.brakes_engaged_tick
+    return {
+        "safety": True,
+        "safety_state": guard.mode.value,
+        "safety_trips": [
+            {"t": trip.t, "source": trip.source.value, "reason": trip.reason, "tick": trip.tick}
+            for trip in guard.trips
+        ],
+        "brakes_engaged_at": None if tick is None else tick * guard.control_period,
+    }
+
+
 def _layer_name(layer: Any) -> str:
     if isinstance(layer, ControllerLayer):
         return type(layer.controller).__name__
@@ -866,9 +917,10 @@ class _Ramp:
             self._ticks = ticks
             s = np.arange(ticks) / ticks
             self._t = a.t + s * (b.t - a.t)
-            self._q = a.q + np.outer(s, b.q - a.q)
-            self._v = a.v + np.outer(s, b.v - a.v)
-            self._a = a.a + np.outer(s, b.a - a.a)
+            column = s[:, np.newaxis]  # broadcasting: the same products as np.outer, cheaper
+            self._q = a.q + column * (b.q - a.q)
+            self._v = a.v + column * (b.v - a.v)
+            self._a = a.a + column * (b.a - a.a)
         elif self._kind == "task":
             # Position and orientation apart (a straight line and a slerp), as the Cartesian
             # trajectories are built, rather than along the SE(3) screw, which bends the path.

@@ -7,13 +7,16 @@ engine answers each state with one command. It is what ``roboctl rt ... --remote
 from __future__ import annotations
 
 import logging
-from typing import NamedTuple
+import os
+from typing import Any, NamedTuple
 
 import numpy as np
 
 from roboctl.controllers.controller import Controller
+from roboctl.errors import RoboctlError
 from roboctl.models import robot_description
 from roboctl.plants.plant import Plant
+from roboctl.runtime._udp_packets import LOOPBACK, LinkSetupError
 from roboctl.runtime.link_statistics import LinkStatistics, ServerStatistics
 from roboctl.runtime.robot_server_process import RobotServerProcess
 from roboctl.runtime.safety import SafetyController
@@ -79,6 +82,29 @@ class RemoteRunResult(NamedTuple):
         p50, p99 = np.percentile(error, [50, 99])
         return float(p50), float(p99), float(error.max())
 
+    def link_counters(self) -> dict[str, Any]:
+        """What the link did, as plain JSON values: commands sent, dropped (client-side
+        fault injection) and lost on the way (sent but never received by the server), ticks
+        the server held the last command, ticks the client extrapolated the last state,
+        states lost and late, the server's safe state, and the packets rejected by the server
+        (by reason) and by the client. Server counts are ``None`` when it did not answer."""
+        link, server = self.link, self.server
+        return {
+            "commands_sent": link.commands_sent,
+            "commands_dropped": link.commands_dropped,
+            "commands_lost": (
+                None if server is None else max(0, link.commands_sent - server.commands_received)
+            ),
+            "ticks_held": None if server is None else server.commands_missed,
+            "ticks_extrapolated": link.ticks_extrapolated,
+            "states_lost": link.states_lost,
+            "states_late": link.states_late,
+            "server_safe_state": None if server is None else bool(server.safe_state),
+            "packets_rejected_total": None if server is None else server.rejected.total,
+            "packets_rejected": None if server is None else server.rejected._asdict(),
+            "packets_rejected_by_client": link.packets_rejected,
+        }
+
 
 def run_over_link(
     link: Plant,
@@ -119,7 +145,7 @@ def run_over_link(
     result = RemoteRunResult(
         t=log.t, q=log.q_measured, q_ref=log.q_ref, tau=log.tau,
         arrival=arrival, period=period, fault=outcome.fault, trips=controller.trips,
-        safety_state=controller.mode, link=LinkStatistics(*([0] * 9)), server=None,
+        safety_state=controller.mode, link=LinkStatistics(), server=None,
     )  # fmt: skip
     return result, outcome.fault is None
 
@@ -137,9 +163,12 @@ def run_remote(
     server_loss_probability: float = 0.0,
     seed: int = 0,
     friction: bool = True,
+    server_port: int | None = None,
+    key_file: str | os.PathLike[str] | None = None,
 ) -> RemoteRunResult:
-    """Start a robot server for ``robot``, connect, run ``controller`` behind the safety
-    layer for ``duration`` [s] at 1 kHz, stop the server, return the run and its counters.
+    """Start a robot server for ``robot`` (or connect to a running one), run ``controller``
+    behind the safety layer for ``duration`` [s] at 1 kHz, stop the server if it was ours,
+    and return the run and its counters.
 
     Args:
         robot: Built-in robot name (the server simulates it; the safety layer uses its model).
@@ -152,7 +181,15 @@ def run_remote(
         loss_probability: Client-side command loss (fault injection).
         server_loss_probability: Server-side state loss (fault injection).
         seed: Seed of the loss generators.
-        friction: Simulate the robot's joint friction.
+        friction: Simulate the robot's joint friction (a server we start).
+        server_port: Connect to the robot server already listening on this 127.0.0.1 port
+            (started with ``python -m roboctl.runtime.robot_server --key-file``) instead of
+            starting one; it is left running.
+        key_file: That server's key file (required with ``server_port``).
+
+    Raises:
+        LinkSetupError: For ``server_port`` without a usable ``key_file`` (before any run).
+        RoboctlError: If the running server simulates a robot with another number of joints.
     """
     model = robot_description(robot).build_model()
     if limits is None:
@@ -161,18 +198,50 @@ def run_remote(
         limits = SafetyLimits.from_model(model, stale_sensor_ticks=UDP_MAX_MISSED_STATES)
     if not isinstance(controller, SafetyController):
         controller = SafetyController(controller, model, limits)
+
+    def connect(
+        address: tuple[str, int],
+        key: bytes | None = None,
+        key_file: str | os.PathLike[str] | None = None,
+    ) -> UdpRobotLink:
+        return UdpRobotLink(
+            address, timeout, key=key, key_file=key_file,
+            max_missed_states=UDP_MAX_MISSED_STATES, loss_probability=loss_probability,
+            server_loss_probability=server_loss_probability, seed=seed,
+        )  # fmt: skip
+
+    if server_port is not None:
+        if key_file is None:
+            raise LinkSetupError(
+                f"a robot server started on its own (port {server_port}) needs its key: pass "
+                "the key file it was started with (--key-file)"
+            )
+        link = connect((LOOPBACK, server_port), key_file=key_file)
+        return _run_and_close(link, controller, trajectory, duration, q0, model.dof, False)
     with RobotServerProcess(robot, friction=friction) as server:
-        link = UdpRobotLink(
-            server.address,
-            timeout,
-            max_missed_states=UDP_MAX_MISSED_STATES,
-            loss_probability=loss_probability,
-            server_loss_probability=server_loss_probability,
-            seed=seed,
-        )
-        try:
-            result, _ = run_over_link(link, controller, trajectory, duration=duration, q0=q0)
-            counters = link.statistics
-        finally:
-            server_counters = link.close(shutdown_server=True)
+        link = connect(server.address, key=server.key)
+        return _run_and_close(link, controller, trajectory, duration, q0, model.dof, True)
+
+
+def _run_and_close(
+    link: UdpRobotLink,
+    controller: SafetyController,
+    trajectory: Trajectory,
+    duration: float,
+    q0: FloatArray | None,
+    dof: int,
+    shutdown_server: bool,
+) -> RemoteRunResult:
+    server_counters = None
+    try:
+        if link.dof != dof:
+            host, port = link.address
+            raise RoboctlError(
+                f"the robot server at {host}:{port} simulates a {link.dof}-joint robot, the "
+                f"model has {dof} joints; start the server with the same --robot"
+            )
+        result, _ = run_over_link(link, controller, trajectory, duration=duration, q0=q0)
+        counters = link.statistics
+    finally:
+        server_counters = link.close(shutdown_server=shutdown_server)
     return result._replace(link=counters, server=server_counters)

@@ -1,4 +1,9 @@
-"""RobotServerProcess: a robot_server started as a child process, and always stopped."""
+"""RobotServerProcess: a robot_server started as a child process, and always stopped.
+
+The process that starts a server makes the link's key and hands it over through a pipe the
+child inherits (never argv or the environment, which other users can read); links this
+process opens to that server's address find the key here (:func:`key_for`).
+"""
 
 from __future__ import annotations
 
@@ -11,8 +16,17 @@ import time
 from types import TracebackType
 
 from roboctl.errors import RoboctlError
+from roboctl.runtime import _udp_packets as pk
 
 logger = logging.getLogger(__name__)
+
+#: Keys of the servers this process started and has not stopped, by address.
+_KEYS: dict[tuple[str, int], bytes] = {}
+
+
+def key_for(address: tuple[str, int]) -> bytes | None:
+    """The key of the running server this process started at ``address``, if any."""
+    return _KEYS.get(address)
 
 
 class RobotServerProcess:
@@ -20,7 +34,8 @@ class RobotServerProcess:
 
     Use as a context manager (or call :meth:`stop` in a ``finally``): the process is
     terminated (then killed) on exit; it also exits by itself after ``silence_timeout``
-    seconds without a packet.
+    seconds without a packet. The link's key (:attr:`key`) is made here and written to a pipe
+    the child inherits; ``UdpRobotLink(server.address)`` in this process finds it.
 
     Args:
         robot: Built-in robot name.
@@ -30,6 +45,11 @@ class RobotServerProcess:
         lifetime: Hard bound on the server's run time [s].
         friction: Simulate the robot's joint friction.
         start_timeout: Longest wait for the server to report ``READY`` [s].
+        session_timeout: The server ends a session whose peer is silent this long [s].
+        key: The link's key; a fresh one (``secrets.token_bytes``) by default, handed to the
+            child through an inherited pipe.
+        key_file: Start the server with ``--key-file`` instead (a 0600 file, as a separately
+            started server reads it); :attr:`key` is then read from it.
 
     Raises:
         RoboctlError: If the server does not start within ``start_timeout``.
@@ -45,27 +65,62 @@ class RobotServerProcess:
         lifetime: float = 600.0,
         friction: bool = True,
         start_timeout: float = 30.0,
+        session_timeout: float = 1.0,
+        key: bytes | None = None,
+        key_file: str | os.PathLike[str] | None = None,
     ) -> None:
+        if key is not None and key_file is not None:
+            raise pk.LinkSetupError("pass the server's key or its key_file, not both")
+        if key_file is not None:
+            key = pk.read_key_file(key_file)  # refused here, before a child is started
+        self.key = pk.new_key() if key is None else key
+        """The link's secret key."""
+        pk.Sealer(self.key)  # a short key is refused here, not by the child
         command = [
             sys.executable, "-m", "roboctl.runtime.robot_server", "--robot", robot,
             "--port", "0", "--timestep", repr(timestep),
             "--silence-timeout", repr(silence_timeout),
             "--max-missed-commands", str(max_missed_commands), "--lifetime", repr(lifetime),
+            "--session-timeout", repr(session_timeout),
         ]  # fmt: skip
         if not friction:
             command.append("--no-friction")
         # One BLAS thread: the server's matrices are tiny and it must not fight the client.
         env = {**os.environ, "OPENBLAS_NUM_THREADS": "1", "OMP_NUM_THREADS": "1"}
-        self.process = subprocess.Popen(  # our own module, no shell
-            command, stdout=subprocess.PIPE, stderr=None, env=env, text=True
-        )
+        self._registered: tuple[str, int] | None = None
+        if key_file is not None:
+            command += ["--key-file", os.fspath(key_file)]
+            self.process = self._start(command, env, ())
+        else:
+            # The key travels through a pipe: written whole before the child starts (it fits
+            # the pipe's buffer), so the child reads it to EOF and nothing else can.
+            read_end, write_end = os.pipe()
+            try:
+                try:
+                    os.write(write_end, self.key)
+                finally:
+                    os.close(write_end)
+                command += ["--key-fd", str(read_end)]
+                self.process = self._start(command, env, (read_end,))
+            finally:
+                os.close(read_end)
         try:
             port = self._await_ready(start_timeout)
         except BaseException:
             self.stop()
             raise
-        self.address: tuple[str, int] = ("127.0.0.1", port)
+        self.address: tuple[str, int] = (pk.LOOPBACK, port)
         """``(host, port)`` the server listens on."""
+        _KEYS[self.address] = self.key
+        self._registered = self.address
+
+    @staticmethod
+    def _start(
+        command: list[str], env: dict[str, str], fds: tuple[int, ...]
+    ) -> subprocess.Popen[str]:
+        return subprocess.Popen(  # our own module, no shell
+            command, stdout=subprocess.PIPE, stderr=None, env=env, text=True, pass_fds=fds
+        )
 
     def _await_ready(self, timeout: float) -> int:
         assert self.process.stdout is not None
@@ -92,12 +147,14 @@ class RobotServerProcess:
 
     def kill(self) -> None:
         """Kill the process at once (SIGKILL), as a crash would (fault-injection tests)."""
+        self._forget_key()
         if self.running:
             self.process.kill()
         self.process.wait(timeout=5.0)
 
     def stop(self, timeout: float = 2.0) -> int | None:
         """Terminate the process (SIGTERM, then SIGKILL after ``timeout`` s); its exit code."""
+        self._forget_key()
         if self.running:
             self.process.terminate()
             try:
@@ -109,6 +166,11 @@ class RobotServerProcess:
         if self.process.stdout is not None:
             self.process.stdout.close()
         return self.process.returncode
+
+    def _forget_key(self) -> None:
+        if self._registered is not None and _KEYS.get(self._registered) == self.key:
+            del _KEYS[self._registered]
+        self._registered = None
 
     def __enter__(self) -> RobotServerProcess:
         return self

@@ -12,6 +12,7 @@ import numpy as np
 from roboctl.controllers.controller import Capability, Controller, ReportsDiagnostics
 from roboctl.errors import DimensionMismatch, NonFiniteValue
 from roboctl.models.robot_model import RobotModel
+from roboctl.plants.plant import Brakes
 from roboctl.runtime.safety_events import SafetyState, SafetyTrip, TripSource
 from roboctl.runtime.safety_limits import SafetyLimits
 from roboctl.types import FloatArray, JointReference, Reference, RobotState, TorqueCommand
@@ -37,10 +38,21 @@ class SafetyController:
     4. **Limiter**: every torque that leaves the layer — in every state — is saturated to
        ``±torque_max`` and rate-limited to ``torque_rate_max · control_period`` per tick.
 
-    A trip records a :class:`SafetyTrip`, logs a warning and switches to ``HOLDING``:
-    ``τ = g(q) − D q̇`` (the last finite state's ``q``; the velocity term only while ``q̇`` is
-    finite), the wrapped controller no longer called. After ``hold_ticks`` ticks the layer
-    goes to ``STOPPED`` (zero torque, ramped at the rate limit). Only :meth:`recover` or
+    A trip records a :class:`SafetyTrip`, logs a warning and switches to ``HOLDING``, a
+    controlled stop: ``τ = g(q̂) − D q̂̇``, the wrapped controller no longer called. ``(q̂, q̂̇)``
+    is the reading while readings are trustworthy (new and finite). When they are not — a
+    frozen sensor, NaN — the hold does not act on them: it dead-reckons from the last good
+    reading with the model and the torque it applied, ``q̂̇⁺ = q̂̇ + h·FD(q̂, q̂̇, τ)``,
+    ``q̂⁺ = q̂ + h q̂̇⁺`` (``h`` the control period), so the damping acts on a velocity that
+    decays as the real arm's does and gravity is compensated where the arm is, not where it
+    was. (Acting on a frozen reading instead pushes with a constant ``−D q̂̇``: the arm
+    accelerated while "holding".) Open loop, that hold is only as good as the model (a gravity
+    error grows about an unstable balance), so blind the layer stops as soon as every predicted
+    speed is below ``brake_speed`` or after ``blind_hold_ticks``. After ``hold_ticks`` ticks
+    (with trustworthy readings) the layer goes
+    to ``STOPPED``: with brakes bound (:meth:`bind_brakes`, which the engine does for a plant
+    that has them) it engages them and ramps the torque to zero at the rate limit; without
+    brakes the hold goes on, since zero torque would drop the arm. Only :meth:`recover` or
     :meth:`reset` re-arm it; faults the loop sees (a lost robot link, an executor overrun)
     are reported through :meth:`trip`. A NaN torque never leaves the layer.
 
@@ -122,6 +134,15 @@ class SafetyController:
         self._overrun_streak = 0
         self._hold_count = 0
         self._pending: tuple[TripSource, str] = (TripSource.EXTERNAL, "")
+        # The hold's state: the last trusted reading's time, and the state it acts on.
+        self._good_t = -math.inf
+        self._good_tick = 0
+        self._hold_q: FloatArray = self._last_q
+        self._hold_v: FloatArray = self._zero
+        self._hold_tick = 0
+        self._brakes: Brakes | None = None
+        self.brakes_engaged_tick: int | None = None
+        """Tick (since ``reset``) at which this layer engaged the brakes; ``None`` if not."""
         self.overruns = 0
         """Ticks whose ``compute`` overran ``limits.compute_deadline`` since ``reset``."""
 
@@ -142,6 +163,20 @@ class SafetyController:
         """Every trip since ``reset``, oldest first."""
         return tuple(self._trips)
 
+    @property
+    def brakes(self) -> Brakes | None:
+        """The brakes ``STOPPED`` engages (see :meth:`bind_brakes`)."""
+        return self._brakes
+
+    def bind_brakes(self, brakes: Brakes | None) -> None:
+        """Give the layer the plant's brakes: ``STOPPED`` engages them (and :meth:`recover`
+        releases them); ``None``: no brakes, the stopped layer keeps holding the arm."""
+        if brakes is not None and not isinstance(brakes, Brakes):
+            raise TypeError(
+                f"brakes must have engage_brakes()/release_brakes(), got {type(brakes).__name__}"
+            )
+        self._brakes = brakes
+
     def reset(self, state: RobotState) -> None:
         """Reset the wrapped controller, re-arm, forget trips and counters, and start the
         rate limiter from ``g(q)``.
@@ -161,6 +196,9 @@ class SafetyController:
         self._last_tau = np.minimum(np.maximum(g, self._neg_tau_max), self._tau_max)
         self._last_q, self._last_v = q.copy(), v.copy()
         self._last_t = -math.inf
+        self._good_t = -math.inf
+        self._good_tick = 0
+        self.brakes_engaged_tick = None
         self._tick = 0
         self._stale = 0
         self._overrun_streak = 0
@@ -192,6 +230,9 @@ class SafetyController:
         if not math.isfinite(sum(qs) + sum(vs)):
             name = "q" if not math.isfinite(sum(qs)) else "v"
             return self._trip(state, TripSource.NON_FINITE, f"state.{name} is not finite: {qs}")
+        # A new finite reading is what the hold acts on should a guard below trip on it.
+        if self._stale == 0:
+            self._last_q, self._last_v, self._good_t, self._good_tick = q, v, t, tick
         wall: FloatArray | None = None
         for qi, vi, (lo, hi, vlo, vhi) in zip(qs, vs, self._fast_bounds, strict=True):
             if not (lo < qi < hi and vlo < vi < vhi):
@@ -199,7 +240,6 @@ class SafetyController:
                 if wall is None:
                     return self._trip_pending(state)
                 break
-        self._last_q, self._last_v = q, v
         wrench = state.wrench
         if wrench is not None and self._check_wrench:
             w = wrench.tolist()
@@ -281,6 +321,9 @@ class SafetyController:
         next tick (e.g. a joint still beyond its hard limit)."""
         if self._mode is SafetyState.ARMED:
             return
+        if self._brakes is not None and self.brakes_engaged_tick is not None:
+            self._brakes.release_brakes()
+            self.brakes_engaged_tick = None
         self.inner.reset(RobotState(t=self._last_t, q=self._last_q, v=self._last_v))
         self._mode = SafetyState.ARMED
         self._stale = 0
@@ -364,27 +407,66 @@ class SafetyController:
     def _enter_hold(self) -> None:
         self._mode = SafetyState.HOLDING
         self._hold_count = 0
+        self._hold_q, self._hold_v, self._hold_tick = self._last_q, self._last_v, self._good_tick
 
     def _fallback(self, state: RobotState) -> TorqueCommand:
-        """The safe hold's torque while HOLDING, zero while STOPPED (both limited)."""
-        if self._mode is SafetyState.HOLDING:
-            self._hold_count += 1
-            if self._hold_count > self.limits.hold_ticks:
-                self._mode = SafetyState.STOPPED
-                logger.warning(
-                    "safety layer stopped after %d ticks of safe hold", self.limits.hold_ticks
-                )
-        if self._mode is SafetyState.STOPPED:
+        """The safe hold's torque while HOLDING (and STOPPED without brakes), zero once the
+        brakes hold (all limited)."""
+        if self.brakes_engaged_tick is not None:
             return TorqueCommand(self._limit(self._zero))
         q, v = state.q, state.v
-        if q.shape == self._shape and np.isfinite(q).all():
-            self._last_q = q
-        if v.shape == self._shape and np.isfinite(v).all():
-            damping = self.limits.hold_damping * v
+        if (
+            state.t > self._good_t
+            and q.shape == self._shape
+            and v.shape == self._shape
+            and math.isfinite(sum(q.tolist()) + sum(v.tolist()))
+        ):
+            self._good_t, self._good_tick = state.t, self._tick - 1
+            self._last_q, self._last_v = q, v
+            self._hold_q, self._hold_v, self._hold_tick = q, v, self._tick - 1
         else:
-            damping = self._zero
-        hold = self.model.gravity(self._last_q) - damping
+            # No trustworthy reading: dead-reckon from the last good one up to this tick, with
+            # the last torque applied (the ticks a frozen sensor hid before the watchdog
+            # tripped get the last torque too: a few ms of the law's).
+            h, q_hat, v_hat = self.control_period, self._hold_q, self._hold_v
+            for _ in range(self._tick - 1 - self._hold_tick):
+                v_hat = v_hat + h * self.model.forward_dynamics(q_hat, v_hat, self._last_tau)
+                q_hat = q_hat + h * v_hat
+            self._hold_q, self._hold_v, self._hold_tick = q_hat, v_hat, self._tick - 1
+        if self._mode is SafetyState.HOLDING:
+            self._hold_count += 1
+            limits = self.limits
+            # Blind, the hold is open loop around an unstable balance (a gravity error grows):
+            # brake as soon as the predicted motion has died out, or after blind_hold_ticks.
+            blind_ticks = self._hold_tick - self._good_tick
+            done = self._hold_count > limits.hold_ticks or (
+                blind_ticks > 0
+                and (
+                    blind_ticks > limits.blind_hold_ticks
+                    or max(map(abs, self._hold_v.tolist())) < limits.brake_speed
+                )
+            )
+            if done and self._stop():
+                return TorqueCommand(self._limit(self._zero))
+        hold = self.model.gravity(self._hold_q) - self.limits.hold_damping * self._hold_v
         return TorqueCommand(self._limit(hold))
+
+    def _stop(self) -> bool:
+        """Go to STOPPED, engaging the brakes if bound; whether they now hold the arm."""
+        self._mode = SafetyState.STOPPED
+        brakes = self._brakes
+        if brakes is None:
+            logger.warning(
+                "safety layer stopped after %d ticks of safe hold; no brakes: the hold goes on",
+                self._hold_count,
+            )
+            return False
+        brakes.engage_brakes()
+        self.brakes_engaged_tick = max(self._tick - 1, 0)
+        logger.warning(
+            "safety layer stopped after %d ticks of safe hold: brakes engaged", self._hold_count
+        )
+        return True
 
 
 def _finite_reference(ref: Reference) -> bool:

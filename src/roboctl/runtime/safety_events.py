@@ -17,11 +17,14 @@ class SafetyState(enum.Enum):
     ARMED = "armed"
     """The wrapped controller's torques reach the robot, saturated and rate-limited."""
     HOLDING = "holding"
-    """Safe hold: ``τ = g(q) − D q̇`` (gravity compensation plus joint damping); the wrapped
-    controller is no longer called."""
+    """Controlled stop: ``τ = g(q̂) − D q̂̇`` (gravity compensation plus joint damping) on the
+    reading while it is trustworthy, on the state the hold predicts from the last good one
+    while it is not (a frozen or non-finite sensor); the wrapped controller is no longer
+    called."""
     STOPPED = "stopped"
-    """Zero torque, reached at the torque-rate limit. On hardware the brakes engage here; a
-    simulated arm without brakes then settles under gravity and joint friction."""
+    """The brakes hold the arm (the plant's, engaged by the layer) and the torque ramps to
+    zero at the torque-rate limit; without brakes the hold goes on (zero torque would drop
+    the arm)."""
 
 
 class TripSource(enum.Enum):

@@ -10,6 +10,7 @@ import numpy as np
 from roboctl._validation import ArrayLike
 from roboctl.errors import DimensionMismatch
 from roboctl.models.robot_model import RobotModel
+from roboctl.plants.force_sensor import RATED_FORCE, RATED_MOMENT, ForceTorqueSensor
 from roboctl.types import FloatArray
 
 #: Wall torque [N·m] at the hard limit for joints whose torque is unlimited.
@@ -52,11 +53,17 @@ class SafetyLimits:
         position_stiffness: Wall stiffness in the band [N·m/rad], (n,).
         velocity_max: |q̇| beyond which the layer trips [rad/s], (n,).
         hold_damping: ``D`` of the safe hold ``τ = g(q) − D q̇`` [N·m·s/rad], (n,).
-        force_max: Bound on the measured tool force's norm [N] (wrench linear part).
-        moment_max: Bound on the measured tool moment's norm [N·m] (wrench angular part).
+        force_max: Bound on the measured tool force's norm [N] (wrench linear part); the
+            default wrist sensor's rated range (``inf``: off).
+        moment_max: Bound on the measured tool moment's norm [N·m] (wrench angular part);
+            the default sensor's rated range.
         stale_sensor_ticks: Ticks without a new reading (same or older timestamp) that trip
             the sensor watchdog.
-        hold_ticks: Ticks spent in the safe hold before stopping (zero torque).
+        hold_ticks: Ticks spent in the safe hold before stopping (brakes engaged).
+        blind_hold_ticks: Most ticks of safe hold without a trustworthy reading (frozen or
+            non-finite sensors: the hold dead-reckons, open loop) before stopping.
+        brake_speed: Predicted joint speed [rad/s] below which a blind hold stops at once
+            (the brakes take the rest).
         compute_deadline: Wall time [s] the wrapped controller's ``compute`` may take;
             ``inf`` (default) does not time it.
         overrun_ticks: Consecutive overruns of ``compute_deadline`` that trip.
@@ -70,10 +77,12 @@ class SafetyLimits:
     position_stiffness: FloatArray
     velocity_max: FloatArray
     hold_damping: FloatArray
-    force_max: float = math.inf
-    moment_max: float = math.inf
+    force_max: float = RATED_FORCE
+    moment_max: float = RATED_MOMENT
     stale_sensor_ticks: int = 5
     hold_ticks: int = 1000
+    blind_hold_ticks: int = 300
+    brake_speed: float = 0.05
     compute_deadline: float = math.inf
     overrun_ticks: int = 3
 
@@ -101,12 +110,12 @@ class SafetyLimits:
                 f"position_min > 2·margin, got range {(self.position_max - self.position_min)}"
                 f" and margin {self.position_margin.tolist()}"
             )
-        for name in ("force_max", "moment_max", "compute_deadline"):
+        for name in ("force_max", "moment_max", "compute_deadline", "brake_speed"):
             bound = float(getattr(self, name))
             if not bound > 0:
                 raise ValueError(f"safety limit {name} must be positive (inf: off), got {bound}")
             object.__setattr__(self, name, bound)
-        for name in ("stale_sensor_ticks", "hold_ticks", "overrun_ticks"):
+        for name in ("stale_sensor_ticks", "hold_ticks", "blind_hold_ticks", "overrun_ticks"):
             count = getattr(self, name)
             if isinstance(count, bool) or not isinstance(count, int | np.integer) or count < 1:
                 raise ValueError(f"safety limit {name} must be a positive integer, got {count!r}")
@@ -123,10 +132,13 @@ class SafetyLimits:
         model: RobotModel,
         *,
         position_margin: ArrayLike | None = None,
-        force_max: float = math.inf,
-        moment_max: float = math.inf,
+        force_sensor: ForceTorqueSensor | None = None,
+        force_max: float | None = None,
+        moment_max: float | None = None,
         stale_sensor_ticks: int = 5,
         hold_ticks: int = 1000,
+        blind_hold_ticks: int = 300,
+        brake_speed: float = 0.05,
         compute_deadline: float = math.inf,
         overrun_ticks: int = 3,
     ) -> SafetyLimits:
@@ -136,17 +148,23 @@ class SafetyLimits:
         are the model's. The wall stiffness makes the wall ask for the joint's full torque at
         the hard limit (``torque_max / margin``; 100 N·m where the torque is unlimited); the
         hold damping is ``0.2 · torque_max / velocity_max`` (1 N·m·s/rad where either is
-        unpublished).
+        unpublished). The tool wrench bounds are the force sensor's rated range: an F/T
+        reading beyond it is an overload (a collision, a spike), never a contact to regulate.
 
         Args:
             model: The robot.
             position_margin: Repulsive band inside each position limit [rad]; by default the
                 band up to the model's soft limits (a URDF's ``<safety_controller>``) where it
                 has them, else 0.05 rad.
-            force_max: Tool force bound [N].
-            moment_max: Tool moment bound [N·m].
+            force_sensor: The wrist sensor whose rated range bounds the tool wrench; the
+                default sensor's (:data:`~roboctl.plants.force_sensor.RATED_FORCE`, ``…MOMENT``)
+                when ``None``.
+            force_max: Tool force bound [N]; the sensor's ``rated_force`` by default.
+            moment_max: Tool moment bound [N·m]; the sensor's ``rated_moment`` by default.
             stale_sensor_ticks: Ticks without a new reading that trip.
             hold_ticks: Ticks of safe hold before stopping.
+            blind_hold_ticks: Most ticks of blind (dead-reckoned) hold before stopping.
+            brake_speed: Predicted speed [rad/s] below which a blind hold stops.
             compute_deadline: Compute-time budget of the wrapped controller [s].
             overrun_ticks: Consecutive overruns that trip.
         """
@@ -174,6 +192,8 @@ class SafetyLimits:
         with np.errstate(invalid="ignore"):  # inf / inf where neither is published
             ratio = limits.torque_max / limits.velocity_max
         damping = np.where(np.isfinite(ratio), _DAMPING_FRACTION * ratio, _FALLBACK_DAMPING)
+        rated_force = RATED_FORCE if force_sensor is None else force_sensor.rated_force
+        rated_moment = RATED_MOMENT if force_sensor is None else force_sensor.rated_moment
         return cls(
             torque_max=limits.torque_max,
             torque_rate_max=limits.torque_rate_max,
@@ -183,10 +203,12 @@ class SafetyLimits:
             position_stiffness=stiffness,
             velocity_max=limits.velocity_max,
             hold_damping=damping,
-            force_max=force_max,
-            moment_max=moment_max,
+            force_max=rated_force if force_max is None else force_max,
+            moment_max=rated_moment if moment_max is None else moment_max,
             stale_sensor_ticks=stale_sensor_ticks,
             hold_ticks=hold_ticks,
+            blind_hold_ticks=blind_hold_ticks,
+            brake_speed=brake_speed,
             compute_deadline=compute_deadline,
             overrun_ticks=overrun_ticks,
         )

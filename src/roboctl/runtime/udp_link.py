@@ -1,10 +1,16 @@
-"""UdpRobotLink: the client side of a robot behind a UDP link on the loopback interface."""
+"""UdpRobotLink: the client side of a robot behind a UDP link on the loopback interface.
+
+Every packet is sealed with the link's key (see ``roboctl.runtime._udp_packets``): the key of
+a server this process started (:class:`~roboctl.runtime.robot_server_process.RobotServerProcess`)
+is found by its address; for a separately started server, pass the same ``key_file`` it got.
+"""
 
 from __future__ import annotations
 
 import logging
 import math
 import os
+import secrets
 import socket
 import time
 from collections.abc import Callable
@@ -16,8 +22,12 @@ from roboctl._validation import ArrayLike, as_vector
 from roboctl.capability import Capability
 from roboctl.errors import CommunicationFault, RoboctlError
 from roboctl.runtime import _udp_packets as pk
+from roboctl.runtime._udp_packets import LinkSetupError, read_key_file, write_key_file
 from roboctl.runtime.link_statistics import LinkStatistics, ServerStatistics
+from roboctl.runtime.robot_server_process import key_for
 from roboctl.types import FloatArray, SensorReading
+
+__all__ = ["LinkSetupError", "UdpRobotLink", "read_key_file", "write_key_file"]
 
 logger = logging.getLogger(__name__)
 
@@ -39,10 +49,15 @@ class UdpRobotLink:
       this ``step`` and every later one until ``reset``;
     * a command sent more than a period after its state arrived: ``deadline_misses``.
 
-    A command with NaN/inf is refused (NonFiniteValue) before anything is sent.
+    A command with NaN/inf is refused (NonFiniteValue) before anything is sent. Datagrams
+    that are not authentic STATE packets of the session are dropped unparsed and counted
+    (``packets_rejected``).
 
     Args:
         address: ``(host, port)`` of the server; the host must be 127.0.0.1.
+        key: The link's secret key (at least 16 bytes).
+        key_file: Read the key from this file (mode 0600, as the server's ``--key-file``).
+            With neither, the key of the server this process started at ``address``.
         timeout: Longest wait for the next state [s]; about 1.5 periods.
         max_missed_states: Consecutive extrapolated ticks that raise CommunicationFault.
         connect_timeout: Longest wait for the server to answer HELLO, RESET or BYE [s].
@@ -53,13 +68,14 @@ class UdpRobotLink:
         clock: Wall clock [s] (``time.perf_counter``; shared with the server process).
 
     Raises:
-        ValueError: For a non-loopback host or out-of-range settings.
+        LinkSetupError: For a non-loopback host, or no usable key.
+        ValueError: For out-of-range settings.
         CommunicationFault: If the server does not answer within ``connect_timeout``.
     """
 
     # Per-session counters, (re)set by _clear_counters.
     _seq: int
-    _command_seq: int
+    _tx_seq: int
     _received: int
     _used: int
     _late: int
@@ -69,7 +85,9 @@ class UdpRobotLink:
     _deadline_misses: int
     _streak: int
     _longest_streak: int
+    _rejected: int
     _received_at: float
+    _sent_at: float
     _rng: np.random.Generator
 
     def __init__(
@@ -77,6 +95,8 @@ class UdpRobotLink:
         address: tuple[str, int],
         timeout: float = 1.5e-3,
         *,
+        key: bytes | None = None,
+        key_file: str | os.PathLike[str] | None = None,
         max_missed_states: int = 20,
         connect_timeout: float = 2.0,
         loss_probability: float = 0.0,
@@ -104,15 +124,18 @@ class UdpRobotLink:
         self.server_loss_probability = float(server_loss_probability)
         self.seed = int(seed)
         self._clock = clock
+        self._sealer = pk.Sealer(self._resolve_key(key, key_file))
         self._sock = socket.socket(socket.AF_INET, socket.SOCK_DGRAM)
         self._sock.bind((pk.LOOPBACK, 0))
         # Connected: only the server's datagrams arrive, and a dead server shows up as
         # ConnectionRefusedError (ICMP port unreachable) instead of silence.
         self._sock.connect(self.address)
         self._buffer = bytearray(pk.MAX_PACKET)
-        self._session = int.from_bytes(os.urandom(4), "little") or 1
-        self._dof, self.timestep, self._measures_wrench = self._hello()
-        self._state_bytes = pk.state_size(self._dof)
+        self._session = 0
+        self._refused: pk.Reject | None = None
+        self._dof, self.timestep, self._measures_wrench, challenge = self._hello()
+        self._challenge: int | None = challenge
+        self._sizes = pk.server_sizes(self._dof)
         self._reading: SensorReading | None = None
         self._fault: str | None = None
         self._clear_counters()
@@ -152,29 +175,42 @@ class UdpRobotLink:
             commands_dropped=self._dropped,
             deadline_misses=self._deadline_misses,
             longest_miss_streak=self._longest_streak,
+            packets_rejected=self._rejected,
         )
 
     def reset(self, q: ArrayLike, v: ArrayLike | None = None) -> SensorReading:
         """Start a new session at ``q`` [rad], ``v`` [rad/s] and return its first state.
 
         Raises:
+            LinkSetupError: If the server refused ``q`` or ``v`` as outside the joint limits.
+            RoboctlError: If the server is serving another client.
             CommunicationFault: If the server does not answer within ``connect_timeout``.
         """
         n = self._dof
         q = as_vector("q", q, n)
         v = np.zeros(n) if v is None else as_vector("v", v, n)
-        self._session = (self._session + 1) & 0xFFFFFFFF or 1
         self._clear_counters()
         self._fault = None
-        packet = (
-            pk.header(pk.Kind.RESET, n, self._session, 0, self._clock())
-            + pk.RESET_EXTRA.pack(self.server_loss_probability, self.seed & 0xFFFFFFFF)
+        body = (
+            pk.RESET_EXTRA.pack(self.server_loss_probability, self.seed & 0xFFFFFFFF)
             + np.concatenate((q, v)).astype("<f8").tobytes()
         )
         deadline = self._clock() + self.connect_timeout
         while self._clock() < deadline:
-            self._send(packet)
-            if self._receive(min(deadline, self._clock() + 0.1)):
+            # Each RESET carries a challenge the server issued (from the constructor's HELLO,
+            # then a new one per try), so no recorded RESET can start a session again.
+            challenge = self._challenge
+            self._challenge = None
+            if challenge is None:
+                challenge = self._hello(min(deadline, self._clock() + 0.1))[3]
+                if challenge is None:
+                    continue
+            self._session = challenge
+            self._send(self._sealer.seal(pk.Kind.RESET, n, challenge, 0, self._clock(), body))
+            got = self._receive(min(deadline, self._clock() + 0.1))
+            if self._refused is not None:
+                raise self._refusal(q, v)
+            if got:
                 assert self._reading is not None
                 return self._reading
         raise CommunicationFault(
@@ -183,7 +219,8 @@ class UdpRobotLink:
         )
 
     def step(self, tau: ArrayLike, substeps: int = 1) -> SensorReading:
-        """Send ``tau`` [N·m] and return the next state (or the extrapolated last one).
+        """Send ``tau`` [N·m] and return the next state (or the extrapolated last one):
+        :meth:`send_command`, then :meth:`await_state`.
 
         Raises:
             NonFiniteValue: If ``tau`` has NaN or infinities (nothing is sent).
@@ -193,23 +230,43 @@ class UdpRobotLink:
             raise ValueError(
                 f"a remote robot steps on its own clock: substeps must be 1, got {substeps}"
             )
+        self.send_command(tau)
+        return self.await_state()
+
+    def send_command(self, tau: ArrayLike) -> None:
+        """The first half of :meth:`step`: send ``tau`` [N·m] (or drop it, when fault
+        injection says so). Tests that drive a server in-process between the halves use it.
+
+        Raises:
+            NonFiniteValue: If ``tau`` has NaN or infinities (nothing is sent).
+            CommunicationFault: If the link is already lost.
+        """
         tau = as_vector("tau", tau, self._dof)
         if self._fault is not None:
             raise CommunicationFault(self._fault)
         if self._reading is None:
             raise RoboctlError("call reset() before step(): the link has no session yet")
-        now = self._clock()
+        now = self._sent_at = self._clock()
         if now - self._received_at > self.timestep:
             self._deadline_misses += 1
-        self._command_seq += 1
+        self._tx_seq += 1
         if self.loss_probability > 0.0 and self._rng.random() < self.loss_probability:
             self._dropped += 1
-        else:
-            head = pk.header(pk.Kind.COMMAND, self._dof, self._session, self._command_seq, now)
-            self._send(
-                head + pk.COMMAND_EXTRA.pack(self._seq & 0xFFFFFFFF) + tau.astype("<f8").tobytes()
-            )
-        if self._receive(now + self.timeout):
+            return
+        body = pk.COMMAND_EXTRA.pack(self._seq & 0xFFFFFFFF) + tau.astype("<f8").tobytes()
+        seq = self._tx_seq
+        self._send(self._sealer.seal(pk.Kind.COMMAND, self._dof, self._session, seq, now, body))
+
+    def await_state(self) -> SensorReading:
+        """The second half of :meth:`step`: wait up to ``timeout`` after the command for a
+        newer state, else extrapolate the last one.
+
+        Raises:
+            CommunicationFault: If the link is lost (see the class docstring).
+        """
+        if self._reading is None:
+            raise RoboctlError("call reset() before step(): the link has no session yet")
+        if self._receive(self._sent_at + self.timeout):
             self._streak = 0
         else:
             self._extrapolate()
@@ -219,16 +276,22 @@ class UdpRobotLink:
 
     def close(self, *, shutdown_server: bool = False) -> ServerStatistics | None:
         """End the session (the server then waits for the next one, or exits with
-        ``shutdown_server``) and close the socket; the server's counters, if it answered."""
+        ``shutdown_server``) and close the socket; the server's counters, if it answered
+        (``None`` too for a link that has no session: the server would refuse its BYE)."""
         if self._sock.fileno() < 0:
+            return None
+        if self._reading is None:
+            self._sock.close()
             return None
         kind = pk.Kind.SHUTDOWN if shutdown_server else pk.Kind.BYE
         stats = None
         try:
-            packet = pk.header(kind, self._dof, self._session, 0, self._clock())
             deadline = self._clock() + min(self.connect_timeout, 0.5)
             while stats is None and self._clock() < deadline:
-                self._send(packet)
+                self._tx_seq += 1  # a retry is a new packet: the server drops repeats
+                self._send(
+                    self._sealer.seal(kind, self._dof, self._session, self._tx_seq, self._clock())
+                )
                 stats = self._await_stats(min(deadline, self._clock() + 0.05))
         finally:
             self._sock.close()
@@ -247,13 +310,31 @@ class UdpRobotLink:
 
     # ----------------------------------------------------------------------- internals
 
+    def _resolve_key(self, key: bytes | None, key_file: str | os.PathLike[str] | None) -> bytes:
+        if key is not None and key_file is not None:
+            raise LinkSetupError("pass the link's key or its key_file, not both")
+        if key is not None:
+            return key
+        if key_file is not None:
+            return read_key_file(key_file)
+        known = key_for(self.address)
+        if known is None:
+            host, port = self.address
+            raise LinkSetupError(
+                f"no key for the robot server at {host}:{port}: pass key_file= (the file the "
+                "server was started with, --key-file) or key="
+            )
+        return known
+
     def _clear_counters(self) -> None:
         self._seq = -1
-        self._command_seq = 0
+        self._tx_seq = 0
+        self._rejected = 0
+        self._refused = None
         self._received = self._used = self._late = self._extrapolated = 0
         self._sent = self._dropped = self._deadline_misses = 0
         self._streak = self._longest_streak = 0
-        self._received_at = self._clock()
+        self._received_at = self._sent_at = self._clock()
         self._rng = np.random.default_rng(self.seed)
         self._reading = None
 
@@ -265,27 +346,37 @@ class UdpRobotLink:
         except OSError:  # refused (server gone) or buffer full: a miss, seen on receive
             pass
 
-    def _hello(self) -> tuple[int, float, bool]:
-        packet = pk.header(pk.Kind.HELLO, 0, self._session, 0, self._clock())
-        deadline = self._clock() + self.connect_timeout
+    def _hello(self, deadline: float | None = None) -> tuple[int, float, bool, int | None]:
+        """HELLO until INFO: the robot's ``dof``, ``timestep`` [s], whether it measures a
+        wrench, and a fresh RESET challenge (``None`` if none came before ``deadline``; the
+        constructor's call raises instead)."""
+        first = deadline is None
+        if deadline is None:
+            deadline = self._clock() + self.connect_timeout
         while self._clock() < deadline:
-            self._send(packet)
-            self._sock.settimeout(0.05)
-            try:
-                nbytes = self._sock.recv_into(self._buffer)
-            except (TimeoutError, ConnectionRefusedError):
-                continue
-            data = memoryview(self._buffer)[:nbytes]
-            if nbytes < pk.HEADER.size + pk.INFO_EXTRA.size:
-                continue
-            magic, kind, flags, dof, _, _, _ = pk.HEADER.unpack_from(data)
-            if magic == pk.MAGIC and kind == pk.Kind.INFO:
+            nonce = int.from_bytes(secrets.token_bytes(4), "little")
+            self._send(self._sealer.seal(pk.Kind.HELLO, 0, nonce, 0, self._clock()))
+            wait_until = min(deadline, self._clock() + 0.05)
+            while (remaining := wait_until - self._clock()) > 0:
+                self._sock.settimeout(remaining)
+                try:
+                    nbytes = self._sock.recv_into(self._buffer)
+                except (TimeoutError, ConnectionRefusedError):
+                    break
+                data = memoryview(self._buffer)[:nbytes]
+                head = self._sealer.open(data, {pk.Kind.INFO: pk.INFO_SIZE})
+                if isinstance(head, pk.Reject) or head.seq != nonce:
+                    continue  # a state of an old session, or the answer to an older HELLO
                 (timestep,) = pk.INFO_EXTRA.unpack_from(data, pk.HEADER.size)
-                return int(dof), float(timestep), bool(flags & pk.FLAG_HAS_WRENCH)
+                wrench = bool(head.flags & pk.FLAG_HAS_WRENCH)
+                return int(head.dof), float(timestep), wrench, head.session
+        if not first:
+            return 0, 0.0, False, None
         self._sock.close()
         raise CommunicationFault(
             f"no robot server answered at {self.address[0]}:{self.address[1]} within "
-            f"{self.connect_timeout:g} s; start one with python -m roboctl.runtime.robot_server"
+            f"{self.connect_timeout:g} s; is one running, and with this link's key? (start one "
+            "with RobotServerProcess, or python -m roboctl.runtime.robot_server --key-file)"
         )
 
     def _receive(self, deadline: float) -> bool:
@@ -313,6 +404,8 @@ class UdpRobotLink:
                 else:
                     self._used += 1
                 got = True
+            elif self._refused is not None:
+                break
         if got:
             self._received_at = clock()
         elif refused:
@@ -320,13 +413,23 @@ class UdpRobotLink:
         return got
 
     def _take_state(self, data: memoryview) -> bool:
-        if len(data) != self._state_bytes:
+        head = self._sealer.open(data, self._sizes)
+        if isinstance(head, pk.Reject):
+            self._rejected += 1
             return False
-        magic, kind, flags, _dof, session, seq, _stamp = pk.HEADER.unpack_from(data)
-        if magic != pk.MAGIC or kind != pk.Kind.STATE or session != self._session:
+        if head.session != self._session:
+            return False  # an old session's, or an INFO or STATS answering a retry
+        if head.kind == pk.Kind.REFUSED:
+            (reason,) = pk.REFUSED_EXTRA.unpack_from(data, pk.HEADER.size)
+            try:
+                self._refused = pk.Reject(reason)
+            except ValueError:  # a newer server's reason
+                self._refused = pk.Reject.KIND
+            return False
+        if head.kind != pk.Kind.STATE:
             return False
         self._received += 1
-        if seq <= self._seq:
+        if head.seq <= self._seq:
             self._late += 1
             return False
         n = self._dof
@@ -334,19 +437,34 @@ class UdpRobotLink:
         t, _command_seq = pk.STATE_EXTRA.unpack_from(data, offset)
         offset += pk.STATE_EXTRA.size
         body = pk.vector(data, offset, 3 * n + 6)
-        wrench = body[3 * n :] if flags & pk.FLAG_HAS_WRENCH else None
+        wrench = body[3 * n :] if head.flags & pk.FLAG_HAS_WRENCH else None
         self._reading = SensorReading(
             t=float(t), q=body[:n], v=body[n : 2 * n], tau_applied=body[2 * n : 3 * n],
             wrench=wrench,
         )  # fmt: skip
-        self._seq = seq
-        if flags & pk.FLAG_SAFE_STATE and self._fault is None:
+        self._seq = head.seq
+        if head.flags & pk.FLAG_SAFE_STATE and self._fault is None:
             self._fault = (
                 "robot server entered its safe state (gravity compensation + damping) after "
                 "missing commands; reset() the link to start a new session"
             )
             logger.warning("communication fault: %s", self._fault)
         return True
+
+    def _refusal(self, q: FloatArray, v: FloatArray) -> RoboctlError:
+        host, port = self.address
+        if self._refused is pk.Reject.LIMITS:
+            return LinkSetupError(
+                f"robot server at {host}:{port} refused RESET: q={np.round(q, 4).tolist()} rad "
+                f"or v={np.round(v, 4).tolist()} rad/s lies outside the robot's joint limits; "
+                "start inside them"
+            )
+        if self._refused is pk.Reject.PEER:
+            return RoboctlError(
+                f"robot server at {host}:{port} is serving another client; wait until its "
+                "session ends (BYE, or a second of its silence) or start another server"
+            )
+        return RoboctlError(f"robot server at {host}:{port} refused RESET ({self._refused!r})")
 
     def _extrapolate(self) -> None:
         reading = self._reading
@@ -379,9 +497,8 @@ class UdpRobotLink:
             except (TimeoutError, ConnectionRefusedError):
                 return None
             data = memoryview(self._buffer)[:nbytes]
-            if nbytes != pk.HEADER.size + pk.STATS_EXTRA.size:
+            head = self._sealer.open(data, {pk.Kind.STATS: pk.STATS_SIZE})
+            if isinstance(head, pk.Reject) or head.session != self._session:
                 continue
-            magic, kind, _, _, session, _, _ = pk.HEADER.unpack_from(data)
-            if magic == pk.MAGIC and kind == pk.Kind.STATS and session == self._session:
-                return ServerStatistics(*pk.STATS_EXTRA.unpack_from(data, pk.HEADER.size))
+            return ServerStatistics.from_counters(pk.STATS_EXTRA.unpack_from(data, pk.HEADER.size))
         return None

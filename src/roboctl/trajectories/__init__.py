@@ -7,17 +7,22 @@ Joint trajectories are sampled as :class:`roboctl.types.JointReference`; Cartesi
 posture and, for contact, the surface normal and the desired wrench).
 """
 
-from roboctl.trajectories.cubic import CubicTrajectory
-from roboctl.trajectories.fourier import FourierTrajectory
-from roboctl.trajectories.minimum_jerk import MinimumJerkTrajectory
-from roboctl.trajectories.online import OnlineTrajectory
-from roboctl.trajectories.quintic import QuinticTrajectory
-from roboctl.trajectories.setpoint import Setpoint
-from roboctl.trajectories.sinusoid import SinusoidTrajectory
-from roboctl.trajectories.spline import SplineEndCondition, SplineTrajectory
-from roboctl.trajectories.task_space import PoseHold, TaskSpaceTrajectory
-from roboctl.trajectories.trajectory import Trajectory
-from roboctl.trajectories.trapezoidal import TrapezoidalTrajectory
+from typing import TYPE_CHECKING
+
+from roboctl._lazy import lazy_exports
+
+if TYPE_CHECKING:
+    from roboctl.trajectories.cubic import CubicTrajectory
+    from roboctl.trajectories.fourier import FourierTrajectory
+    from roboctl.trajectories.minimum_jerk import MinimumJerkTrajectory
+    from roboctl.trajectories.online import OnlineTrajectory
+    from roboctl.trajectories.quintic import QuinticTrajectory
+    from roboctl.trajectories.setpoint import Setpoint
+    from roboctl.trajectories.sinusoid import SinusoidTrajectory
+    from roboctl.trajectories.spline import SplineEndCondition, SplineTrajectory
+    from roboctl.trajectories.task_space import PoseHold, TaskSpaceTrajectory
+    from roboctl.trajectories.trajectory import Trajectory
+    from roboctl.trajectories.trapezoidal import TrapezoidalTrajectory
 
 __all__ = [
     "CubicTrajectory",
@@ -34,3 +39,5 @@ __all__ = [
     "Trajectory",
     "TrapezoidalTrajectory",
 ]
+
+lazy_exports(__name__, __file__)

@@ -26,11 +26,11 @@ import weakref
 from dataclasses import dataclass
 
 import numpy as np
-import pinocchio as pin
 
 from roboctl._validation import ArrayLike, as_vector, check_state, positive_period
 from roboctl.controllers.controller import Capability
 from roboctl.controllers.gains import _broadcast_fields, _gain_vector, _positive_number
+from roboctl.controllers.joint._polarised import PolarisedDynamics
 from roboctl.controllers.references import joint_reference
 from roboctl.errors import DimensionMismatch, InvalidGains
 from roboctl.models.robot_model import RobotModel
@@ -54,8 +54,9 @@ def slotine_li_regressor(
 
     ``C`` is the Christoffel-consistent Coriolis matrix; ``π`` is
     :meth:`RobotModel.dynamic_parameters`; the armature term ``armature ⊙ a_r`` is not in
-    ``Y`` (it is known). Built from three calls of Pinocchio's joint-torque regressor
-    ``Y_p(q, v, a)`` (polarisation of the Coriolis term; gravity enters once).
+    ``Y`` (it is known). Built from two calls of Pinocchio's joint-torque regressor
+    (polarisation of the Coriolis term, see
+    :class:`~roboctl.controllers.joint._polarised.PolarisedDynamics`).
 
     Args:
         model: The robot model.
@@ -64,44 +65,17 @@ def slotine_li_regressor(
         v_r: Reference velocity ``q̇_r`` [rad/s].
         a_r: Reference acceleration ``q̈_r`` [rad/s²].
     """
-    n = model.dof
     q = model.check_q(q)
     v, v_r, a_r = model.check_v(v), model.check_v(v_r, "v_r"), model.check_v(a_r, "a_r")
-    data = _WORKSPACES.get(model)
-    if data is None:
-        data = _WORKSPACES[model] = model.pinocchio_model.createData()
-    return _regressor(model.pinocchio_model, data, q, v, v_r, a_r, np.zeros(n))
+    dynamics = _WORKSPACES.get(model)
+    if dynamics is None:
+        dynamics = _WORKSPACES[model] = PolarisedDynamics(model)
+    return dynamics.regressor(q, 0.5 * (v + v_r), 0.5 * (v - v_r), a_r)
 
 
-#: One Pinocchio workspace per model for :func:`slotine_li_regressor` (creating one per call
-#: costs more than the regressor); entries go when their model does.
-_WORKSPACES: weakref.WeakKeyDictionary[RobotModel, pin.Data] = weakref.WeakKeyDictionary()
-
-
-def _regressor(
-    model: pin.Model,
-    data: pin.Data,
-    q: FloatArray,
-    v: FloatArray,
-    v_r: FloatArray,
-    a_r: FloatArray,
-    zeros: FloatArray,
-) -> FloatArray:
-    """The Slotine–Li regressor by polarisation of Pinocchio's torque regressor.
-
-    For the Christoffel ``C``, ``B(a, b) = C(q, a) b`` is a symmetric bilinear form and
-    ``B(w, w)`` is the Coriolis/centrifugal torque, so
-    ``C(q, v) v_r = ¼ [B(v + v_r, v + v_r) − B(v − v_r, v − v_r)]``. Pinocchio's
-    ``Y_p(q, w, 0) π = B(w, w) + g``: the gravity columns cancel in the difference and come
-    back once from ``Y_p(q, 0, a_r) π = M a_r + g``.
-    """
-    regress = pin.computeJointTorqueRegressor
-    # Each call returns a fresh array (Pinocchio copies out of Data), so in-place is safe.
-    Y: FloatArray = regress(model, data, q, v + v_r, zeros)
-    Y -= regress(model, data, q, v - v_r, zeros)
-    Y *= 0.25
-    Y += regress(model, data, q, zeros, a_r)
-    return Y
+#: One pair of Pinocchio workspaces per model for :func:`slotine_li_regressor` (creating them
+#: per call costs more than the regressor); entries go when their model does.
+_WORKSPACES: weakref.WeakKeyDictionary[RobotModel, PolarisedDynamics] = weakref.WeakKeyDictionary()
 
 
 class AdaptedParameters(enum.Enum):
@@ -359,9 +333,7 @@ class AdaptiveController:
             )
 
         # Hot-path constants.
-        self._pin_model = model.pinocchio_model
-        self._pin_data = self._pin_model.createData()
-        self._zeros = np.zeros(n)
+        self._dynamics = PolarisedDynamics(model)
         self._armature = model.armature
         self._has_armature = bool(self._armature.any())
         self._lambda = self.gains.bandwidth
@@ -445,29 +417,33 @@ class AdaptiveController:
         ref = joint_reference(ref, "AdaptiveController")
         q, v = state.q, state.v
         lam = self._lambda
-        e = ref.q - q
         de = ref.v - v
-        v_r = ref.v + lam * e
-        a_r = ref.a + lam * de
-        s = de + lam * e
-        Y = _regressor(self._pin_model, self._pin_data, q, v, v_r, a_r, self._zeros)
+        s = lam * (ref.q - q)
+        s += de  # s = ė + Λ e = q̇_r − q̇
+        a_r = lam * de
+        a_r += ref.a
+        # Y(q, q̇, q̇_r, q̈_r) in two regressor passes: ½ (q̇ + q̇_r) = q̇ + ½ s and
+        # ½ (q̇ − q̇_r) = −½ s, whose sign does not matter (see PolarisedDynamics).
+        half_s = s * 0.5
+        Y = self._dynamics.regressor(q, v + half_s, half_s, a_r)
         if self._columns is not None:
             Y_adapted = Y[:, self._columns]
         elif self._basis is not None:
-            Y_adapted = Y @ self._basis
+            Y_adapted = np.dot(Y, self._basis)
         else:
             Y_adapted = Y
         estimate = self._estimate
-        tau = Y_adapted @ estimate
+        # np.dot rather than @: on these sizes its dispatch costs a third less.
+        tau = np.dot(Y_adapted, estimate)
         if self._has_offset:
-            tau += Y @ self._offset
+            tau += np.dot(Y, self._offset)
         if self._has_armature:
             tau += self._armature * a_r
         tau += self._kd * s
 
         if self.keep_history:
             self._record(estimate)
-        gradient = Y_adapted.T @ s
+        gradient = np.dot(s, Y_adapted)  # Y_adaptedᵀ s
         if self.leakage:
             gradient -= self.leakage * (estimate - self._initial)
         if self._gamma_is_matrix:

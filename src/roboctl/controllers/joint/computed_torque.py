@@ -2,6 +2,8 @@
 
 from __future__ import annotations
 
+import pinocchio as pin
+
 from roboctl._validation import check_state
 from roboctl.controllers.controller import Capability
 from roboctl.controllers.gains import PDGains
@@ -50,6 +52,12 @@ class ComputedTorqueController:
         self.friction = _checked_friction(model, friction, friction_velocity)
         self.friction_velocity = friction_velocity
         self._friction_on_reference = friction_velocity is FrictionVelocity.REFERENCE
+        # The law's own Pinocchio workspace, called directly on the hot path: the model's
+        # per-call argument checks and copies cost as much as the dynamics on a 7-joint arm
+        # (the state is checked at reset, and the engine checks every layer's joints before
+        # the first tick).
+        self._pin_model = model.pinocchio_model
+        self._data = self._pin_model.createData()
 
     @staticmethod
     def default_gains(model: RobotModel) -> PDGains:
@@ -74,7 +82,7 @@ class ComputedTorqueController:
         a = self._kp * (ref.q - q)
         a += self._kd * (ref.v - v)
         a += ref.a
-        tau = self.model.rnea(q, v, a)  # shapes checked at reset and by the engine
+        tau = pin.rnea(self._pin_model, self._data, q, v, a)  # a fresh array
         if self.friction is not None:
             tau += self.friction.torque(ref.v if self._friction_on_reference else v)
         return TorqueCommand(tau)

@@ -14,6 +14,7 @@ from roboctl.controllers.gains import (
     _matching_sizes,
     _positive_number,
 )
+from roboctl.controllers.joint._polarised import PolarisedDynamics
 from roboctl.controllers.references import joint_reference
 from roboctl.models.robot_model import RobotModel
 from roboctl.types import FloatArray, Reference, RobotState, TorqueCommand
@@ -121,6 +122,7 @@ class JointImpedanceController:
         self._K = self.gains.stiffness
         self._D = self.gains.damping
         self._pd_plus = feedforward is JointImpedanceFeedforward.PD_PLUS
+        self._dynamics = PolarisedDynamics(model)
 
     @property
     def dof(self) -> int:
@@ -136,12 +138,13 @@ class JointImpedanceController:
         ref = joint_reference(ref, "JointImpedanceController")
         q, v = state.q, state.v
         tau = self._K * (ref.q - q)
-        tau += self._D * (ref.v - v)
+        de = ref.v - v
+        tau += self._D * de
         if self._pd_plus:
-            terms = self.model.at(q, v)
-            tau += terms.M @ ref.a
-            tau += terms.C @ ref.v
-            tau += terms.g
+            # M q̈_d + C(q, q̇) q̇_d + g in two RNEA passes, x₋ = −½ ė and x₊ = x₋ + q̇_d
+            # = ½ (q̇ + q̇_d) (see PolarisedDynamics): no M, C or g formed.
+            half_difference = de * -0.5
+            tau += self._dynamics.torque(q, half_difference + ref.v, half_difference, ref.a)
         else:
             tau += self.model.gravity(q)
         return TorqueCommand(tau)

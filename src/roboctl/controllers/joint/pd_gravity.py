@@ -5,6 +5,7 @@ from __future__ import annotations
 import enum
 
 import numpy as np
+import pinocchio as pin
 
 from roboctl._validation import check_state
 from roboctl.controllers.controller import Capability
@@ -67,6 +68,12 @@ class PDGravityController:
         self.friction = _checked_friction(model, friction, friction_velocity)
         self.friction_velocity = friction_velocity
         self._friction_on_reference = friction_velocity is FrictionVelocity.REFERENCE
+        # The law's own Pinocchio workspace, called directly on the hot path: the model's
+        # per-call argument checks and copies cost as much as the dynamics on a 7-joint arm
+        # (the state is checked at reset, and the engine checks every layer's joints before
+        # the first tick).
+        self._pin_model = model.pinocchio_model
+        self._data = self._pin_model.createData()
 
     @property
     def dof(self) -> int:
@@ -81,9 +88,9 @@ class PDGravityController:
         """Joint torques [N·m]; MissingJointReference for anything but a JointReference."""
         ref = joint_reference(ref, "PDGravityController")
         q = state.q
-        tau = self._kp * (ref.q - q)
+        tau = pin.computeGeneralizedGravity(self._pin_model, self._data, q)  # a fresh array
+        tau += self._kp * (ref.q - q)
         tau += self._kd * (ref.v - state.v)
-        tau += self.model.gravity(q)
         if self.friction is not None:
             tau += self.friction.torque(ref.v if self._friction_on_reference else state.v)
         return TorqueCommand(tau)

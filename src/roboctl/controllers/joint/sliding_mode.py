@@ -7,6 +7,7 @@ import logging
 from dataclasses import dataclass
 
 import numpy as np
+import pinocchio as pin
 
 from roboctl._validation import ArrayLike, check_state
 from roboctl.controllers.controller import Capability
@@ -252,6 +253,12 @@ class SlidingModeController:
         self._K = self.gains.switching_gain
         self._inverse_layer = 1.0 / self.gains.boundary_layer
         self._saturate = switching is SwitchingFunction.SATURATION
+        # The law's own Pinocchio workspace, called directly on the hot path: the model's
+        # per-call argument checks and copies cost as much as the dynamics on a 7-joint arm
+        # (the state is checked at reset, and the engine checks every layer's joints before
+        # the first tick).
+        self._pin_model = model.pinocchio_model
+        self._data = self._pin_model.createData()
 
     @property
     def dof(self) -> int:
@@ -277,7 +284,7 @@ class SlidingModeController:
         s = self._lambda * (ref.q - q)
         s += de
         lambda_de += ref.a
-        tau = self.model.inverse_dynamics(q, v, lambda_de)
+        tau = pin.rnea(self._pin_model, self._data, q, v, lambda_de)  # a fresh array
         if self._saturate:
             s *= self._inverse_layer
             tau += self._K * np.minimum(np.maximum(s, -1.0), 1.0)

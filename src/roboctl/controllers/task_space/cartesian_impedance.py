@@ -20,10 +20,10 @@ from roboctl.controllers.gains import (
 from roboctl.controllers.references import task_reference
 from roboctl.controllers.task_space._gains import critical_damping, task_matrix
 from roboctl.controllers.task_space.task_axes import TaskAxes, check_task_axes, task_block
-from roboctl.models.robot_model import RobotModel, damped_inverse
+from roboctl.controllers.task_space.task_frame import TaskFrame
+from roboctl.models.robot_model import RobotModel
 from roboctl.types import FloatArray, Reference, RobotState, TorqueCommand
 
-_WORLD_ALIGNED = pin.ReferenceFrame.LOCAL_WORLD_ALIGNED
 _LAW = "CartesianImpedanceController"
 
 
@@ -181,7 +181,8 @@ class CartesianImpedanceController:
     this: its 6-D ``J M⁻¹ Jᵀ`` is singular everywhere.
 
     One kinematics pass, one RNEA (gravity, or ``C q̇ + g``) and, for the posture term only,
-    one ``M⁻¹`` per tick, on the controller's own Pinocchio workspace.
+    one ``M⁻¹`` (Pinocchio's ``computeMinverse``) and a Cholesky solve with ``Λ⁻¹`` per tick,
+    on the controller's own Pinocchio workspace (:class:`TaskFrame`).
 
     Args:
         model: The robot model (its tool frame is the task frame).
@@ -223,11 +224,15 @@ class CartesianImpedanceController:
         self._dn = self.gains.nullspace_damping
         self._nullspace = self.gains.has_nullspace_term
         self._with_coriolis = coriolis is CoriolisCompensation.CORIOLIS
-        self._pin_model = model.pinocchio_model
-        self._data = self._pin_model.createData()
-        self._tool = model.frame_id(model.tool_frame)
-        self._lower = np.tril_indices(model.dof, -1)
-        self._error = np.empty(axes.count)
+        self._frame = TaskFrame(
+            model,
+            self.axes,
+            singular_threshold=self.singular_threshold,
+            max_damping=self.max_damping,
+        )
+        # [K D] acting on [x_d − x; ẋ_d − ẋ]: the spring–damper wrench in one product.
+        self._spring_damper = np.hstack([self._K, self._D])
+        self._error = np.empty(2 * axes.count)
 
     @property
     def dof(self) -> int:
@@ -244,36 +249,31 @@ class CartesianImpedanceController:
         and posture); MissingTaskReference for any other reference."""
         task = task_reference(ref, _LAW)
         q, v = state.q, state.v
-        model, data, tool = self._pin_model, self._data, self._tool
+        frame = self._frame
+        model, data = frame.pinocchio_model, frame.data
         if self._with_coriolis:
-            tau = pin.nonLinearEffects(model, data, q, v)
+            tau = pin.nonLinearEffects(model, data, q, v)  # a fresh array
         else:
             tau = pin.computeGeneralizedGravity(model, data, q)
-        pin.computeJointJacobians(model, data, q)
-        pose = pin.updateFramePlacement(model, data, tool)
-        J = pin.getFrameJacobian(model, data, tool, _WORLD_ALIGNED)
+        pose, J = frame.kinematics(q)  # J: the task's rows
         twist = task.twist
-        error = self._error
+        k = frame.count
+        error = self._error  # [x_d − x; ẋ_d − ẋ]
         error[:3] = task.pose.translation - pose.translation
         if self._orientation:
-            error[3:] = pin.log3(task.pose.rotation @ pose.rotation.T)
+            error[3:6] = pin.log3(np.dot(task.pose.rotation, pose.rotation.T))
         else:  # the selected rows, as views: the full task pays nothing for the option
-            J, twist = J[self._rows], twist[self._rows]
-        wrench = self._K @ error + self._D @ (twist - J @ v)
-        tau += J.T @ wrench
+            twist = twist[self._rows]
+        # np.dot rather than @ throughout: on 6×7 operands its dispatch costs a third less.
+        np.subtract(twist, np.dot(J, v), out=error[k:])
+        wrench = np.dot(self._spring_damper, error)
         if self._nullspace:
-            tau += self._project_nullspace(J, q, self._kn * (task.posture - q) - self._dn * v)
+            # N τ₀ = τ₀ − Jᵀ Λ J M⁻¹ τ₀ (= (I − Jᵀ J̄ᵀ) τ₀), Λ damped near singularities so
+            # the result stays bounded by about 2 |τ₀| there; its Jᵀ term joins the spring's.
+            tau0 = self._kn * (task.posture - q)
+            tau0 -= self._dn * v
+            Lambda_inv, J_M_inv = frame.mass_projections(q, J)
+            wrench -= frame.lambda_times(Lambda_inv, np.dot(J_M_inv, tau0))
+            tau += tau0
+        tau += np.dot(wrench, J)  # Jᵀ wrench
         return TorqueCommand(tau)
-
-    def _project_nullspace(self, J: FloatArray, q: FloatArray, tau0: FloatArray) -> FloatArray:
-        """``N τ₀ = τ₀ − Jᵀ Λ J M⁻¹ τ₀`` (= ``(I − Jᵀ J̄ᵀ) τ₀``) with ``Λ`` damped near
-        singularities, so the result stays bounded by about ``2 |τ₀|`` there."""
-        M_inv = pin.computeMinverse(self._pin_model, self._data, q)
-        M_inv[self._lower] = M_inv.T[self._lower]  # Pinocchio fills the upper triangle
-        M_inv_JT = M_inv @ J.T
-        inverse, eigenvectors, _ = damped_inverse(
-            J @ M_inv_JT, self.singular_threshold, self.max_damping
-        )
-        task_force = eigenvectors @ (inverse * (eigenvectors.T @ (M_inv_JT.T @ tau0)))
-        result: FloatArray = tau0 - J.T @ task_force
-        return result

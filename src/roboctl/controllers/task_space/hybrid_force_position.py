@@ -14,6 +14,7 @@ from roboctl.controllers.gains import _positive_number
 from roboctl.controllers.references import task_reference
 from roboctl.controllers.task_space.missing_contact_target import MissingContactTarget
 from roboctl.controllers.task_space.task_axes import TaskAxes, check_task_axes
+from roboctl.controllers.task_space.task_frame import TaskFrame
 from roboctl.errors import InvalidGains, NonFiniteValue, RoboctlError
 from roboctl.models.robot_model import RobotModel
 from roboctl.types import FloatArray, Reference, RobotState, TorqueCommand
@@ -145,10 +146,9 @@ class HybridForcePositionController:
         self.axes = check_task_axes(axes)
         self._rows = axes.rows
         self._orientation = axes.has_orientation
-        self._diagonal = np.diag_indices(axes.count)
-        self._pin_model = model.pinocchio_model
-        self._data = self._pin_model.createData()
-        self._tool = model.frame_id(model.tool_frame)
+        self._regulariser = 1e-4 * np.eye(axes.count)  # λ² I of the posture projection
+        self._frame = TaskFrame(model, self.axes)
+        self._wrench = np.empty(6)  # [force; moment] of the full task
         self._integral = 0.0
         self._filtered_force: FloatArray | None = None
         self._filter_gain = self.control_period / (self.control_period + gains.force_filter_time)
@@ -198,7 +198,7 @@ class HybridForcePositionController:
         if normal is not self._normal_seen:
             self._set_normal(normal)
         n = self._normal
-        target_force = float(desired[:3] @ n)
+        target_force = float(np.dot(desired[:3], n))
         if not target_force >= 0.0:
             raise RoboctlError(
                 f"{_LAW} presses on a surface: the reference's normal force wrench · normal must "
@@ -206,13 +206,11 @@ class HybridForcePositionController:
                 "the tool, so pressing on a +z table is a positive wrench[2]"
             )
         g = self.gains
-        model, data, q, v = self._pin_model, self._data, state.q, state.v
-        J = pin.computeFrameJacobian(model, data, q, self._tool, _WORLD_ALIGNED)
-        if not self._orientation:  # the selected rows, a view
-            J = J[self._rows]
-        pose = data.oMf[self._tool]
-        gravity = pin.computeGeneralizedGravity(model, data, q)
-        twist = J @ v
+        frame, q, v = self._frame, state.q, state.v
+        gravity = pin.computeGeneralizedGravity(frame.pinocchio_model, frame.data, q)
+        pose, J = frame.kinematics(q)  # J: the task's rows
+        # np.dot rather than @ throughout: on these sizes its dispatch costs a third less.
+        twist = np.dot(J, v)
 
         # Force loop along n: PI on the low-passed force, output saturated (anti-windup by
         # clamping the integral).
@@ -220,14 +218,14 @@ class HybridForcePositionController:
             self._filtered_force = np.array(wrench[:3], dtype=float)
         self._filtered_force += self._filter_gain * (wrench[:3] - self._filtered_force)
         contact_force = self._filtered_force
-        force_error = target_force - float(contact_force @ n)
+        force_error = target_force - float(np.dot(contact_force, n))
         unsaturated = g.force_proportional * force_error + self._integral
         limit = g.approach_force + target_force
         u = min(max(unsaturated, -limit), limit)
         if u == unsaturated or (unsaturated > limit) != (force_error > 0):
             self._integral += self.control_period * g.force_integral * force_error
             self._integral = min(max(self._integral, -limit), limit)
-        normal_force = -(u + g.force_damping * float(twist[:3] @ n)) * n
+        normal_force = -(u + g.force_damping * float(np.dot(twist[:3], n))) * n
 
         # Position loop across n, with the measured friction force fed forward.
         position_error = task.pose.translation - pose.translation
@@ -237,23 +235,31 @@ class HybridForcePositionController:
             + g.translational_damping * velocity_error
             - contact_force
         )
-        force = self._position_selection @ tangential + normal_force
+        force = np.dot(self._position_selection, tangential)
+        force += normal_force
         if self._orientation:
-            rotation_error = pin.log3(task.pose.rotation @ pose.rotation.T)
-            moment = g.rotational_stiffness * rotation_error - g.rotational_damping * twist[3:]
-            tau = J.T @ np.concatenate([force, moment]) + gravity
+            wrench = self._wrench
+            wrench[:3] = force
+            rotation_error = pin.log3(np.dot(task.pose.rotation, pose.rotation.T))
+            wrench[3:] = g.rotational_stiffness * rotation_error
+            wrench[3:] -= g.rotational_damping * twist[3:]
         else:
-            tau = J.T @ force + gravity
+            wrench = force
+        tau = gravity
         if self._posture:
-            posture = g.null_space_stiffness * (task.posture - q) - g.null_space_damping * v
-            JJt = J @ J.T
-            JJt[self._diagonal] += 1e-4
+            posture = g.null_space_stiffness * (task.posture - q)
+            posture -= g.null_space_damping * v
+            JJt = np.dot(J, J.T)
+            JJt += self._regulariser
             # LAPACK's Cholesky solve directly: JJᵀ + λ²I is positive definite, and dposv
             # costs a fifth of np.linalg.solve's wrapper on a 6×6 (or 3×3) system.
-            _, projected, info = dposv(JJt, J @ posture)
+            J_posture = np.dot(J, posture)
+            _, projected, info = dposv(JJt, J_posture)
             if info != 0:
-                projected = np.linalg.solve(JJt, J @ posture)
-            tau += posture - J.T @ projected
+                projected = np.linalg.solve(JJt, J_posture)
+            tau += posture
+            wrench = wrench - projected  # its Jᵀ joins the task wrench's
+        tau += np.dot(wrench, J)  # Jᵀ wrench
         return TorqueCommand(tau)
 
     def _set_normal(self, normal: FloatArray) -> None:

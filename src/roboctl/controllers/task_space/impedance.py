@@ -6,6 +6,7 @@ from dataclasses import dataclass
 
 import numpy as np
 import pinocchio as pin
+from scipy.linalg import blas
 
 from roboctl.controllers.controller import Capability
 from roboctl.controllers.gains import (
@@ -17,6 +18,7 @@ from roboctl.controllers.gains import (
 from roboctl.controllers.references import task_reference
 from roboctl.controllers.task_space.target_impedance import TargetImpedance, _validate_target
 from roboctl.controllers.task_space.task_axes import TaskAxes, check_task_axes, task_block
+from roboctl.controllers.task_space.task_frame import TaskFrame
 from roboctl.errors import RoboctlError
 from roboctl.models.robot_model import RobotModel
 from roboctl.types import FloatArray, Reference, RobotState, TorqueCommand
@@ -150,6 +152,7 @@ class ImpedanceController:
         self._dn = self.gains.posture_damping
         self._posture = bool(self._kn.any() or self._dn.any())
         self._error = np.empty(axes.count)
+        self._frame = TaskFrame(model, self.axes)
 
     @property
     def dof(self) -> int:
@@ -172,34 +175,34 @@ class ImpedanceController:
                 "with a ForceTorqueSensor or run a MomentumObserver in an EstimatorPipeline"
             )
         q, v = state.q, state.v
-        terms = self.model.at(q, v)
-        pose = terms.frame_pose()
+        frame = self._frame
+        pose, J = frame.dynamics(q, v)  # one computeAllTerms; J: the task's rows
         twist, acceleration, force = task.twist, task.acceleration, wrench
-        bias = terms.frame_bias_acceleration_world()
+        bias = frame.bias()
         error = self._error
         error[:3] = pose.translation - task.pose.translation
         if self._orientation:
-            osc = terms.operational_space()
-            error[3:] = pin.log3(pose.rotation @ task.pose.rotation.T)
+            # np.dot rather than @ throughout: on these sizes its dispatch costs a third less.
+            error[3:] = pin.log3(np.dot(pose.rotation, task.pose.rotation.T))
         else:  # the selected rows, as views: the full task pays nothing for the option
-            osc = terms.operational_space(axes=self.axes)
             rows = self._rows
-            twist, acceleration, force, bias = (
-                twist[rows],
-                acceleration[rows],
-                force[rows],
-                bias[rows],
-            )
-        J, J_bar = osc.J, osc.J_bar  # the task's rows of J, and its J̄
-        error_rate = J @ v - twist
-        task_acceleration = acceleration + self._M_d_inv @ (
-            force - self._D @ error_rate - self._K @ error
+            twist, acceleration, force = twist[rows], acceleration[rows], force[rows]
+        error_rate = np.dot(J, v) - twist
+        task_acceleration = acceleration - bias  # ẍ_cmd − J̇ q̇
+        task_acceleration += np.dot(
+            self._M_d_inv, force - np.dot(self._D, error_rate) - np.dot(self._K, error)
         )
-        a = J_bar @ (task_acceleration - bias)
+        # τ = M q̈_r + h − Jᵀ F with q̈_r = J̄ (ẍ_cmd − J̇ q̇ − J q̈₀) + q̈₀ and J̄ = M⁻¹ Jᵀ Λ:
+        # M J̄ = Jᵀ Λ, so τ = h + M q̈₀ + Jᵀ Λ (ẍ_cmd − J̇ q̇ − J q̈₀) − Jᵀ F, and neither J̄
+        # nor the projector is formed.
+        tau = frame.h.copy()
         if self._posture:
-            a0 = self._kn * (task.posture - q) - self._dn * v
-            a += a0 - J_bar @ (J @ a0)
+            a0 = self._kn * (task.posture - q)
+            a0 -= self._dn * v
+            task_acceleration -= np.dot(J, a0)
+            tau += blas.dsymv(1.0, frame.M_upper, a0)  # M q̈₀ from M's upper triangle
+        Lambda_inv, _ = frame.mass_projections(q, J)
+        tau += np.dot(frame.lambda_times(Lambda_inv, task_acceleration), J)
         # The whole measured wrench acts on the arm, whatever the task's axes.
-        J_full = J if self._orientation else terms.frame_jacobian_world()
-        tau: FloatArray = terms.M @ a + terms.h - J_full.T @ wrench
+        tau -= np.dot(wrench, frame.full_jacobian)
         return TorqueCommand(tau)

@@ -7,7 +7,6 @@ from dataclasses import dataclass
 
 import numpy as np
 import pinocchio as pin
-from scipy.linalg import lapack
 
 from roboctl.controllers.controller import Capability
 from roboctl.controllers.gains import _gain_vector, _matching_sizes, _positive_number
@@ -15,8 +14,9 @@ from roboctl.controllers.references import task_reference
 from roboctl.controllers.task_space.null_space.null_space_task import NullSpaceTask
 from roboctl.controllers.task_space.null_space.posture import PostureTask
 from roboctl.controllers.task_space.task_axes import TaskAxes, check_task_axes
+from roboctl.controllers.task_space.task_frame import TaskFrame
 from roboctl.errors import DimensionMismatch, InvalidGains
-from roboctl.models.robot_model import RobotModel, damped_inverse
+from roboctl.models.robot_model import RobotModel
 from roboctl.types import FloatArray, Reference, RobotState, TorqueCommand
 
 _LAW = "OperationalSpaceController"
@@ -139,10 +139,11 @@ class OperationalSpaceController:
     smallest eigenvalue ``σ`` of ``Λ⁻¹``), so the torque stays bounded; the
     task then loses exactness along the singular direction only. The ``Λ`` solve uses a
     Cholesky factor away from singularities (one eigendecomposition only near them), which
-    keeps the tick cheap.
+    keeps the tick cheap: one ``computeAllTerms``, one ``computeMinverse`` and a few small
+    LAPACK calls (:class:`~roboctl.controllers.task_space.task_frame.TaskFrame`).
 
     Args:
-        model: The model whose dynamics are used (one ``model.at(q, v)`` per tick).
+        model: The model whose dynamics are used (on the law's own Pinocchio workspace).
         gains: Task-space outer-loop gains [1/s², 1/s].
         null_space_tasks: Secondary tasks whose torques are summed into ``τ₀``; ``None``
             (default) is one :class:`PostureTask` with its default gains, which a redundant
@@ -193,9 +194,14 @@ class OperationalSpaceController:
         self._orientation = axes.has_orientation
         self._kp = gains.kp[rows].copy()
         self._kd = gains.kd[rows].copy()
-        self._shift = self.singular_threshold * np.eye(k)
+        self._frame = TaskFrame(
+            model,
+            self.axes,
+            frame=self.frame,
+            singular_threshold=self.singular_threshold,
+            max_damping=self.max_damping,
+        )
         self._acceleration = np.empty(k)
-        self._mass_rhs = np.zeros((model.dof, k + 1))
 
     @property
     def dof(self) -> int:
@@ -211,57 +217,33 @@ class OperationalSpaceController:
         """Joint torques [N·m] for the tool reference ``ref`` (a TaskReference);
         MissingTaskReference for any other reference."""
         task = task_reference(ref, _LAW)
-        terms = self.model.at(state.q, state.v)
-        frame, k = self.frame, self._count
-        J = terms.frame_jacobian_world(frame)
-        pose = terms.frame_pose(frame)
+        q, v = state.q, state.v
+        frame = self._frame
+        pose, J = frame.dynamics(q, v)  # one computeAllTerms; J: the task's rows
         twist, acceleration = task.twist, task.acceleration
-        bias = terms.frame_bias_acceleration_world(frame)
         desired = task.pose
         a = self._acceleration
-        a[:3] = desired.translation
-        a[:3] -= pose.translation
+        a[:3] = desired.translation - pose.translation
         if self._orientation:
-            a[3:] = pin.log3(desired.rotation @ pose.rotation.T)
+            # np.dot rather than @ throughout: on these sizes its dispatch costs a third less.
+            a[3:] = pin.log3(np.dot(desired.rotation, pose.rotation.T))
         else:  # the selected rows, as views: the full task pays nothing for the option
             rows = self._rows
-            J, twist, acceleration, bias = J[rows], twist[rows], acceleration[rows], bias[rows]
+            twist, acceleration = twist[rows], acceleration[rows]
         a *= self._kp
-        a += self._kd * (twist - J @ state.v)
-        a += acceleration - bias
-        # One Cholesky factor of M serves both M⁻¹ Jᵀ and M⁻¹ τ₀ (cheaper than forming M⁻¹).
-        rhs = self._mass_rhs
-        rhs[:, :k] = J.T
-        tau = terms.h.copy()
+        a += self._kd * (twist - np.dot(J, v))
+        a += acceleration - frame.bias()
         if self.null_space_tasks:
+            # The tasks get the model's terms at this state, computed only if one reads them.
+            terms = self.model.deferred_at(q, v)
             tau0 = self.null_space_tasks[0].torque(terms, state, task)
             for extra in self.null_space_tasks[1:]:
                 tau0 += extra.torque(terms, state, task)
-            rhs[:, k] = tau0
-            tau += tau0
+            Lambda_inv, J_M_inv = frame.mass_projections(q, J)
+            a -= np.dot(J_M_inv, tau0)  # ẍ* − J̇ q̇ − J M⁻¹ τ₀
+            tau = tau0 + frame.h
         else:
-            rhs[:, k] = 0.0
-        factor, _ = lapack.dpotrf(terms.M)
-        solved, _ = lapack.dpotrs(factor, rhs)
-        projected = J @ solved  # [J M⁻¹ Jᵀ | J M⁻¹ τ₀]
-        a -= projected[:, k]
-        tau += J.T @ self._solve_lambda(projected[:, :k], a)
+            Lambda_inv, _ = frame.mass_projections(q, J)
+            tau = frame.h.copy()
+        tau += np.dot(frame.lambda_times(Lambda_inv, a), J)  # Jᵀ Λ (…)
         return TorqueCommand(tau)
-
-    def _solve_lambda(self, Lambda_inv: FloatArray, rhs: FloatArray) -> FloatArray:
-        """``Λ rhs`` with ``Λ = (Λ⁻¹)⁻¹``, damped as ``operational_space()`` damps it.
-
-        ``Λ⁻¹ − σ_t I`` has a Cholesky factor exactly when the smallest eigenvalue of
-        ``Λ⁻¹`` exceeds the threshold ``σ_t``: then ``Λ`` is undamped and one Cholesky solve
-        of ``Λ⁻¹ x = rhs`` gives ``Λ rhs``. Otherwise the eigendecomposition sets the damping."""
-        _, shifted_info = lapack.dpotrf(Lambda_inv - self._shift)
-        if shifted_info == 0:
-            _, solution, info = lapack.dposv(Lambda_inv, rhs)
-            if info == 0:
-                result: FloatArray = solution
-                return result
-        inverse, eigenvectors, _ = damped_inverse(
-            Lambda_inv, self.singular_threshold, self.max_damping
-        )
-        result = eigenvectors @ (inverse * (eigenvectors.T @ rhs))
-        return result

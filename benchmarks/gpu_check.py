@@ -1,0 +1,212 @@
+"""GPU check: the MuJoCo Warp batch's equivalence test, then its throughput, on one device.
+
+Run: python benchmarks/gpu_check.py [--device cuda|cpu] [--json]
+
+1. Equivalence: ``tests/batch/test_warp_plant.py`` (the batch against N separate
+   MujocoPlants to a float32 tolerance, plus its interface tests) on the chosen device, with
+   64 heterogeneous worlds on CUDA (6 on the CPU device).
+2. Throughput: the panda batch with a PD law evaluated on the device, one tick = 10 plant
+   steps of 1 ms (the Track task's control period), for N = 1k, 4k and 16k worlds on CUDA
+   (16 and 64 with ``--device cpu``, a smoke run). Per tick: median and p99 of individually
+   timed ticks (each synchronised); env steps/s = worlds × ticks / total time; plant steps/s
+   ten times that. Target from issue 17: ≥ 500k env steps/s with 4,096 worlds on one
+   H100-class GPU (reported, not enforced; ``--require-target`` enforces it).
+
+Prints PASS or FAIL per part and overall; exits 1 on any failure. Runs in well under five
+minutes on one GPU once Warp's kernel cache is warm (the first run compiles MuJoCo Warp's
+kernels: about a minute on CUDA, up to two on a busy CPU).
+"""
+
+from __future__ import annotations
+
+import argparse
+import json
+import os
+import platform
+import subprocess
+import sys
+import time
+from pathlib import Path
+from typing import Any
+
+os.environ.setdefault("OPENBLAS_NUM_THREADS", "1")
+
+import numpy as np
+import warp as wp
+
+from roboctl.batch.plant import WorldPerturbation
+from roboctl.batch.warp_plant import BatchedWarpPlant
+from roboctl.models.builtin import robot_description
+from roboctl.models.friction import ViscousCoulombFriction
+from roboctl.models.robot_model import Payload
+
+ROOT = Path(__file__).resolve().parent.parent
+SUBSTEPS = 10
+TARGET_WORLDS, TARGET_STEPS_PER_S = 4096, 500_000.0
+
+
+@wp.kernel
+def _pd(
+    q: wp.array2d[wp.float32],
+    v: wp.array2d[wp.float32],
+    q_ref: wp.array[wp.float32],
+    tau: wp.array2d[wp.float32],
+) -> None:
+    """A PD on the device: 100 N·m/rad, 10 N·m·s/rad about the home pose."""
+    i, j = wp.tid()
+    tau[i, j] = 100.0 * (q_ref[j] - q[i, j]) - 10.0 * v[i, j]
+
+
+def equivalence(device: str, timeout_s: float) -> dict[str, Any]:
+    """The test file in a fresh interpreter (its device and world count come from the
+    environment, read at import)."""
+    env = dict(os.environ, ROBOCTL_WARP_DEVICE=device)
+    env["ROBOCTL_WARP_WORLDS"] = "64" if device.startswith("cuda") else "6"
+    command = [sys.executable, "-m", "pytest", "-q", "-s", "-p", "no:cacheprovider"]
+    command.append(str(ROOT / "tests" / "batch" / "test_warp_plant.py"))
+    start = time.perf_counter()
+    try:
+        done = subprocess.run(
+            command, env=env, cwd=ROOT, capture_output=True, text=True, timeout=timeout_s
+        )
+        output, passed = done.stdout + done.stderr, done.returncode == 0
+    except subprocess.TimeoutExpired as e:
+        output, passed = f"timed out after {timeout_s:.0f} s: {e}", False
+    lines = [line for line in output.splitlines() if not line.startswith("Module ")]
+    return {
+        "passed": passed,
+        "wall_s": time.perf_counter() - start,
+        "float32_error": next((x for x in lines if "float32 error" in x), ""),
+        "tail": "\n".join(lines[-15:]),
+    }
+
+
+def _worlds(count: int, dof: int) -> list[WorldPerturbation]:
+    """Eight distinct perturbations (mass, payload, friction, delay), cycled."""
+    friction = ViscousCoulombFriction(viscous=np.full(dof, 0.2), coulomb=np.full(dof, 0.3))
+    kinds = [
+        WorldPerturbation(
+            mass_scale=0.9 + 0.05 * k,
+            payload=Payload(mass=0.5 * k) if k % 2 else None,
+            friction=friction if k % 3 == 0 else None,
+            delay_ticks=k % 2,
+        )
+        for k in range(8)
+    ]
+    return [kinds[i % len(kinds)] for i in range(count)]
+
+
+def throughput(device: str, count: int, budget_s: float) -> dict[str, Any]:
+    description = robot_description("panda")
+    assert description.home is not None
+    start = time.perf_counter()
+    plant = BatchedWarpPlant(description, _worlds(count, description.dof), device=device)
+    build_s = time.perf_counter() - start
+    plant.reset(description.home)
+    q_ref = wp.array(description.home.astype(np.float32), device=plant.device)
+    tau = wp.zeros((count, description.dof), dtype=wp.float32, device=plant.device)
+    reading = plant.step_device(tau, SUBSTEPS)
+
+    def tick() -> None:
+        nonlocal reading
+        wp.launch(
+            _pd, dim=tau.shape, inputs=[reading.q, reading.v, q_ref, tau], device=plant.device
+        )
+        reading = plant.step_device(tau, SUBSTEPS)
+
+    for _ in range(3):  # compiles, captures the CUDA graph
+        tick()
+    wp.synchronize_device(plant.device)
+    samples: list[float] = []
+    begin = time.perf_counter()
+    while len(samples) < 10 or time.perf_counter() - begin < budget_s:
+        t0 = time.perf_counter()
+        tick()
+        wp.synchronize_device(plant.device)
+        samples.append(time.perf_counter() - t0)
+    total = time.perf_counter() - begin
+    diverged = int(reading.diverged.numpy().sum())
+    array = np.asarray(samples)
+    env_rate = count * len(samples) / total
+    return {
+        "worlds": count,
+        "build_s": build_s,
+        "ticks": len(samples),
+        "tick_median_ms": float(np.median(array) * 1e3),
+        "tick_p99_ms": float(np.percentile(array, 99) * 1e3),
+        "env_steps_per_s": env_rate,
+        "plant_steps_per_s": env_rate * SUBSTEPS,
+        "diverged": diverged,
+        "passed": diverged == 0,
+    }
+
+
+def main() -> int:
+    parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    parser.add_argument("--device", default="cuda", help="Warp device: cuda (default), cpu")
+    parser.add_argument("--json", action="store_true", help="print the results as JSON")
+    parser.add_argument("--budget", type=float, default=None, help="seconds timed per size")
+    parser.add_argument(
+        "--require-target",
+        action="store_true",
+        help=f"fail below {TARGET_STEPS_PER_S:,.0f} env steps/s at {TARGET_WORLDS} worlds",
+    )
+    args = parser.parse_args()
+    # No banner or kernel-load lines on stdout (which --json owns); warnings still show.
+    wp.config.log_level = wp.LOG_WARNING
+    cuda = args.device.startswith("cuda")
+    if cuda and not wp.is_cuda_available():
+        print("FAIL: no CUDA device found by Warp; run on an NVIDIA GPU, or --device cpu")
+        return 1
+    counts = (1024, TARGET_WORLDS, 16384) if cuda else (16, 64)
+    budget = args.budget if args.budget is not None else (10.0 if cuda else 3.0)
+    result: dict[str, Any] = {
+        "device": args.device,
+        "device_name": wp.get_device(args.device).name,
+        "python": platform.python_version(),
+        "warp": wp.__version__,
+    }
+    result["equivalence"] = equivalence(args.device, timeout_s=150.0)
+    rows = []
+    for count in counts:
+        try:
+            rows.append(throughput(args.device, count, budget))
+        except Exception as e:  # a failure is reported, and the others still run
+            rows.append({"worlds": count, "passed": False, "error": f"{type(e).__name__}: {e}"})
+    result["throughput"] = rows
+    target_rows = [r for r in rows if r["worlds"] == TARGET_WORLDS and "env_steps_per_s" in r]
+    met = bool(target_rows) and target_rows[0]["env_steps_per_s"] >= TARGET_STEPS_PER_S
+    result["target_met"] = met if cuda else None
+    passed = result["equivalence"]["passed"] and all(r["passed"] for r in rows)
+    if args.require_target and cuda:
+        passed = passed and met
+    result["passed"] = passed
+    if args.json:
+        print(json.dumps(result, indent=2))
+        return 0 if passed else 1
+    print(f"device: {result['device_name']} ({args.device}), warp {result['warp']}")
+    eq = result["equivalence"]
+    print(f"equivalence: {'PASS' if eq['passed'] else 'FAIL'} ({eq['wall_s']:.0f} s)")
+    print(f"  {eq['float32_error'] or eq['tail']}")
+    print("throughput (tick = 10 plant steps of 1 ms, PD law on the device):")
+    for r in rows:
+        if "error" in r:
+            print(f"  {r['worlds']:>6} worlds: FAIL {r['error']}")
+            continue
+        print(
+            f"  {r['worlds']:>6} worlds: tick median {r['tick_median_ms']:8.2f} ms, "
+            f"p99 {r['tick_p99_ms']:8.2f} ms; {r['env_steps_per_s']:>12,.0f} env steps/s, "
+            f"{r['plant_steps_per_s']:>13,.0f} plant steps/s; diverged {r['diverged']}; "
+            f"build {r['build_s']:.1f} s  {'PASS' if r['passed'] else 'FAIL'}"
+        )
+    if cuda:
+        print(
+            f"target ≥ {TARGET_STEPS_PER_S:,.0f} env steps/s at {TARGET_WORLDS} worlds: "
+            f"{'met' if met else 'NOT met'}"
+        )
+    print("PASS" if passed else "FAIL")
+    return 0 if passed else 1
+
+
+if __name__ == "__main__":
+    sys.exit(main())

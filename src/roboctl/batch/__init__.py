@@ -1,0 +1,18 @@
+"""Many robots at once, on CPU threads or a GPU: N perturbed copies of one robot simulated
+together, control laws evaluated for all of them in one call, and learning environments over
+them.
+
+- ``roboctl.batch.plant``: :class:`BatchedMujocoPlant` (MuJoCo's ``rollout`` thread pool)
+  and :class:`WorldPerturbation` (payload, mass scale, friction, delay, sensor noise).
+- ``roboctl.batch.laws``: PD + gravity, computed torque, joint impedance and policy laws for
+  ``(N, n)`` states, on Pinocchio (:class:`ModelDynamics`) or the simulator's own terms
+  (:class:`SimulatorDynamics`).
+- ``roboctl.batch.vector_env``: :class:`BatchedManipulatorEnv`, a Gymnasium ``VectorEnv``.
+- ``roboctl.batch.sb3``: the same as a stable-baselines3 ``VecEnv`` (the ``rl`` extra).
+- ``roboctl.batch.warp_plant``: :class:`BatchedWarpPlant`, the same batch on MuJoCo Warp
+  (the ``gpu`` extra): on a CUDA device, arrays staying there (torch views without copies);
+  on Warp's CPU device for checks on machines without one.
+
+Nothing is imported here (MuJoCo, Pinocchio, Gymnasium and torch load with the submodule that
+needs them).
+"""
