@@ -78,7 +78,7 @@ class SweepBackend(enum.Enum):
             if address is not None:
                 raise ValueError(f"address {address!r} needs the ray backend, not local")
             return _execute_locally(points, workers or os.cpu_count() or 1)
-        return _execute_on_ray(_import_ray(), points, workers, address)
+        return _execute_on_ray(import_ray(), points, workers, address)
 
 
 def execute_point(point: SweepPoint) -> RunRecord:
@@ -110,7 +110,7 @@ def _execute_locally(points: Sequence[SweepPoint], workers: int) -> Iterator[Run
     pool = ProcessPoolExecutor(
         max_workers=min(workers, len(points)),
         mp_context=multiprocessing.get_context(method),
-        initializer=_exit_with_parent,
+        initializer=exit_with_parent,
         initargs=(os.getpid(),),
     )
     try:
@@ -121,7 +121,7 @@ def _execute_locally(points: Sequence[SweepPoint], workers: int) -> Iterator[Run
         pool.shutdown(wait=True, cancel_futures=True)
 
 
-def _exit_with_parent(parent_pid: int) -> None:
+def exit_with_parent(parent_pid: int) -> None:
     """Make a pool worker exit once the sweep's process is gone (e.g. killed with -9).
 
     A worker holds both ends of its task queue, so it never sees end-of-file when the parent
@@ -141,7 +141,8 @@ def _exit_with_parent(parent_pid: int) -> None:
     threading.Thread(target=watch, name="exit-with-parent", daemon=True).start()
 
 
-def _import_ray() -> Any:
+def import_ray() -> Any:
+    """The ``ray`` module, or ImportError saying which extra installs it."""
     try:
         return importlib.import_module("ray")
     except ImportError as e:

@@ -65,9 +65,9 @@ from roboctl.experiments.scenario import Scenario, ScenarioError
 from roboctl.experiments.sweep import Sweep
 from roboctl.experiments.sweep_backends import (
     SweepBackend,
-    _exit_with_parent,
-    _import_ray,
     execute_point,
+    exit_with_parent,
+    import_ray,
 )
 from roboctl.experiments.sweep_distribution import Distribution
 from roboctl.experiments.sweep_point import SweepPoint, run_id
@@ -463,7 +463,7 @@ class _Runner:
 
     def __enter__(self) -> _Runner:
         if self.workers > 1 and self.backend is SweepBackend.RAY:
-            ray = _import_ray()
+            ray = import_ray()
             if not ray.is_initialized():
                 ray.init(address=self.address)
                 self._ray = ray  # ours to shut down
@@ -506,7 +506,7 @@ class _Runner:
             self._pool = ProcessPoolExecutor(
                 max_workers=self.workers,
                 mp_context=multiprocessing.get_context(method),
-                initializer=_exit_with_parent,
+                initializer=exit_with_parent,
                 initargs=(os.getpid(),),
             )
         return self._pool
