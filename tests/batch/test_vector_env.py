@@ -4,13 +4,11 @@ Gymnasium's vector-environment conventions."""
 from __future__ import annotations
 
 import dataclasses
-from typing import Any
 
 import gymnasium as gym
 import numpy as np
 import pytest
 
-import roboctl.learning.plant_parameters as plant_parameters
 from roboctl.batch.vector_env import BatchedManipulatorEnv
 from roboctl.experiments.scenario import PlantKind
 from roboctl.learning.action_mode import ActionMode
@@ -53,17 +51,11 @@ CONFIGS = {
 }
 
 
-@pytest.fixture
-def mujoco_single_envs(monkeypatch: pytest.MonkeyPatch) -> None:
-    """Single environments build their plants as MuJoCo plants (the batch's physics), through
-    their own PlantParameters.build: the batch's parameter mapping is checked against it."""
-    build = plant_parameters.build_plant
-
-    def mujoco(*args: Any, **kwargs: Any) -> Any:
-        kwargs["kind"] = PlantKind.MUJOCO
-        return build(*args, **kwargs)
-
-    monkeypatch.setattr(plant_parameters, "build_plant", mujoco)
+def on_mujoco(config: EnvConfig) -> EnvConfig:
+    """``config`` whose single environments simulate MuJoCo (the batch's physics), built
+    through their own PlantParameters.build: the batch's parameter mapping is checked
+    against it."""
+    return dataclasses.replace(config, plant_kind=PlantKind.MUJOCO)
 
 
 def _actions(rng: np.random.Generator, n: int) -> np.ndarray:
@@ -71,9 +63,8 @@ def _actions(rng: np.random.Generator, n: int) -> np.ndarray:
 
 
 @pytest.mark.parametrize("name", sorted(CONFIGS))
-@pytest.mark.usefixtures("mujoco_single_envs")
 def test_batch_equals_sync_vector_env(name: str) -> None:
-    config = CONFIGS[name]
+    config = on_mujoco(CONFIGS[name])
     batched = BatchedManipulatorEnv(N, config, nthread=2)
     reference = gym.vector.SyncVectorEnv([lambda: ManipulatorEnv(config) for _ in range(N)])
     obs, info = batched.reset(seed=7)
@@ -149,7 +140,6 @@ def test_gymnasium_vector_conventions() -> None:
         BatchedManipulatorEnv(0, config)
 
 
-@pytest.mark.usefixtures("mujoco_single_envs")
 def test_sb3_adapter_equals_dummy_vec_env() -> None:
     """SB3's own DummyVecEnv over single environments is the reference: same observations,
     rewards, dones, terminal observations and truncation flags (same-step autoreset)."""
@@ -157,7 +147,7 @@ def test_sb3_adapter_equals_dummy_vec_env() -> None:
 
     from roboctl.batch.sb3 import batched_vec_env
 
-    config = CONFIGS["track_perturbed"]
+    config = on_mujoco(CONFIGS["track_perturbed"])
     batched = batched_vec_env(config, N, seed=11, nthread=2)
     reference = DummyVecEnv([lambda: ManipulatorEnv(config) for _ in range(N)])
     reference.seed(11)
@@ -208,7 +198,7 @@ def test_make_vec_builds_the_batch_from_the_vector_entry_point() -> None:
     sync.close()
 
 
-def test_make_vector_env_backends(monkeypatch: pytest.MonkeyPatch) -> None:
+def test_make_vector_env_backends() -> None:
     import roboctl.learning.registration as registration
     from roboctl.learning.env_backend import EnvBackend
 
@@ -223,10 +213,3 @@ def test_make_vector_env_backends(monkeypatch: pytest.MonkeyPatch) -> None:
     single.close()
     with pytest.raises(TypeError, match="CPU_BATCH"):
         registration.make_vector_env(env_id, 2, backend="cpu")  # type: ignore[arg-type]
-    # The GPU backend's module is another engineer's: here absent, then present.
-    monkeypatch.setattr(registration, "GPU_BACKEND_MODULE", "roboctl.batch._no_such_module")
-    with pytest.raises(ImportError, match=r"^the GPU backend needs roboctl\.batch\._no_such"):
-        registration.make_vector_env(env_id, 2, backend=EnvBackend.GPU)
-    monkeypatch.setattr(registration, "GPU_BACKEND_MODULE", "roboctl.batch.plant")
-    with pytest.raises(NotImplementedError, match="CPU environments only"):
-        registration.make_vector_env(env_id, 2, backend=EnvBackend.GPU)

@@ -22,7 +22,6 @@ from roboctl.learning import (
     make_env,
     train,
 )
-from roboctl.learning.env_backend import EnvBackend
 from roboctl.learning.numpy_actor import NumpyActor
 from roboctl.models import load_robot
 
@@ -39,15 +38,10 @@ def test_train_writes_policy_metadata_and_evaluations(tmp_path):
     assert np.isfinite(result.last_eval_mean_reward)
 
 
-def test_train_refuses_a_backend_it_cannot_run_before_any_work(tmp_path, monkeypatch):
-    import roboctl.learning.registration as registration
-
+def test_train_refuses_a_backend_it_cannot_run_before_any_work(tmp_path):
     out = tmp_path / "run"
     with pytest.raises(TypeError, match="CPU_BATCH"):
         train(Algorithm.PPO, "roboctl/Track-v1", 100, out, backend="cpu")
-    monkeypatch.setattr(registration, "GPU_BACKEND_MODULE", "roboctl.batch._no_such_module")
-    with pytest.raises(ImportError, match=r"^the GPU backend needs"):
-        train(Algorithm.PPO, "roboctl/Track-v1", 100, out, backend=EnvBackend.GPU)
     assert not out.exists()
 
 

@@ -220,7 +220,31 @@ def _check_friction(friction: JointFriction | None, dof: int, velocity: Friction
         raise DimensionMismatch("friction", (dof,), (friction.dof,))
 
 
-class BatchedPDGravity:
+class _BatchedPDLaw:
+    """What PD + gravity and computed torque share: PD gains per world and an optional
+    friction compensation, evaluated at the reference or the measured velocity."""
+
+    def __init__(
+        self,
+        dynamics: BatchDynamics,
+        gains: PDGains | Sequence[PDGains],
+        *,
+        friction: JointFriction | None = None,
+        friction_velocity: FrictionVelocity = FrictionVelocity.REFERENCE,
+    ) -> None:
+        _check_friction(friction, dynamics.dof, friction_velocity)
+        self.dynamics = dynamics
+        self._kp, self._kd = _pd_gains(gains, dynamics)
+        self.friction = friction
+        self._friction_on_reference = friction_velocity is FrictionVelocity.REFERENCE
+
+    def _with_friction(self, tau: FloatArray, v: FloatArray, ref: BatchJointReference) -> None:
+        """Add the friction compensation [N·m] to ``tau`` in place."""
+        if self.friction is not None:
+            tau += self.friction.torque(ref.v if self._friction_on_reference else v)
+
+
+class BatchedPDGravity(_BatchedPDLaw):
     """:class:`~roboctl.controllers.joint.pd_gravity.PDGravityController` for N robots:
     ``τ = Kp (q_ref − q) + Kd (q̇_ref − q̇) + g(q) [+ τ_f]``, row by row.
 
@@ -231,31 +255,16 @@ class BatchedPDGravity:
         friction_velocity: Which velocity the friction law is evaluated at.
     """
 
-    def __init__(
-        self,
-        dynamics: BatchDynamics,
-        gains: PDGains | Sequence[PDGains],
-        *,
-        friction: JointFriction | None = None,
-        friction_velocity: FrictionVelocity = FrictionVelocity.REFERENCE,
-    ) -> None:
-        _check_friction(friction, dynamics.dof, friction_velocity)
-        self.dynamics = dynamics
-        self._kp, self._kd = _pd_gains(gains, dynamics)
-        self.friction = friction
-        self._friction_on_reference = friction_velocity is FrictionVelocity.REFERENCE
-
     def compute(self, q: FloatArray, v: FloatArray, ref: BatchJointReference) -> FloatArray:
         """Joint torques [N·m] of every world, (N, n)."""
         tau = self._kp * (ref.q - q)
         tau += self._kd * (ref.v - v)
         tau += self.dynamics.gravity(q)
-        if self.friction is not None:
-            tau += self.friction.torque(ref.v if self._friction_on_reference else v)
+        self._with_friction(tau, v, ref)
         return tau
 
 
-class BatchedComputedTorque:
+class BatchedComputedTorque(_BatchedPDLaw):
     """:class:`~roboctl.controllers.joint.computed_torque.ComputedTorqueController` for N
     robots: ``τ = ID(q, q̇, q̈_ref + Kp e + Kd ė) [+ τ_f]``, row by row.
 
@@ -266,28 +275,13 @@ class BatchedComputedTorque:
         friction_velocity: Which velocity the friction law is evaluated at.
     """
 
-    def __init__(
-        self,
-        dynamics: BatchDynamics,
-        gains: PDGains | Sequence[PDGains],
-        *,
-        friction: JointFriction | None = None,
-        friction_velocity: FrictionVelocity = FrictionVelocity.REFERENCE,
-    ) -> None:
-        _check_friction(friction, dynamics.dof, friction_velocity)
-        self.dynamics = dynamics
-        self._kp, self._kd = _pd_gains(gains, dynamics)
-        self.friction = friction
-        self._friction_on_reference = friction_velocity is FrictionVelocity.REFERENCE
-
     def compute(self, q: FloatArray, v: FloatArray, ref: BatchJointReference) -> FloatArray:
         """Joint torques [N·m] of every world, (N, n)."""
         a = self._kp * (ref.q - q)
         a += self._kd * (ref.v - v)
         a += ref.a
         tau = self.dynamics.inverse_dynamics(q, v, a)
-        if self.friction is not None:
-            tau += self.friction.torque(ref.v if self._friction_on_reference else v)
+        self._with_friction(tau, v, ref)
         return tau
 
 

@@ -84,6 +84,67 @@ class BatchReading(NamedTuple):
     diverged: np.ndarray
 
 
+def checked_worlds(
+    worlds: Sequence[WorldPerturbation], delay_capacity: int
+) -> tuple[tuple[WorldPerturbation, ...], int]:
+    """``worlds`` as a tuple and the rows of their delay ring (the longest delay, of the worlds
+    or the capacity asked for later, plus one), or a one-line error (both batches)."""
+    worlds = tuple(worlds)
+    if not worlds:
+        raise ValueError("a batch needs at least one world; pass one WorldPerturbation each")
+    for i, world in enumerate(worlds):
+        if not isinstance(world, WorldPerturbation):
+            raise TypeError(f"worlds[{i}] must be a WorldPerturbation, got {world!r}")
+    if isinstance(delay_capacity, bool) or not isinstance(delay_capacity, int):
+        raise ValueError(f"delay_capacity must be a whole number of ticks, got {delay_capacity!r}")
+    return worlds, max(delay_capacity, *(w.delay_ticks for w in worlds)) + 1
+
+
+def check_delay_fits(world: WorldPerturbation, ring_rows: int) -> None:
+    """ValueError if ``world``'s delay needs more rows than the batch's delay ring has."""
+    if world.delay_ticks >= ring_rows:
+        raise ValueError(
+            f"delay_ticks {world.delay_ticks} exceeds this batch's delay_capacity "
+            f"{ring_rows - 1}; build it with delay_capacity={world.delay_ticks}"
+        )
+
+
+def world_plant(
+    description: RobotDescription,
+    world: WorldPerturbation,
+    *,
+    timestep: float,
+    integrator: MujocoIntegrator | None,
+    apply_torque_limits: bool,
+    collision: CollisionGeometry,
+) -> MujocoPlant:
+    """The single plant of one world: its perturbed model is the one a batch steps (the model
+    building is MujocoPlant's, never a second copy)."""
+    return MujocoPlant(
+        description,
+        timestep=timestep,
+        friction=world.friction,
+        sensors=world.sensors,
+        integrator=integrator,
+        apply_torque_limits=apply_torque_limits,
+        mass_scale=world.mass_scale,
+        payload=world.payload,
+        collision=collision,
+    )
+
+
+def world_rows(name: str, value: ArrayLike, k: int, dof: int) -> FloatArray:
+    """``value`` as ``k`` finite rows of ``dof`` (a single ``(dof,)`` row is repeated)."""
+    array = np.asarray(value, dtype=float)
+    if array.shape == (dof,):
+        array = np.broadcast_to(array, (k, dof))
+    if array.shape != (k, dof):
+        raise DimensionMismatch(name, (k, dof), array.shape)
+    if not np.isfinite(array).all():
+        raise NonFiniteValue(name, array)
+    return array
+
+
 class BatchedMujocoPlant:
     """``N`` MuJoCo simulations of one robot, one per :class:`WorldPerturbation`, stepped
     together in C by ``mujoco.rollout`` on a persistent thread pool.
@@ -131,12 +192,7 @@ class BatchedMujocoPlant:
         nthread: int | None = None,
         delay_capacity: int = 0,
     ) -> None:
-        worlds = tuple(worlds)
-        if not worlds:
-            raise ValueError("a batch needs at least one world; pass one WorldPerturbation each")
-        for i, world in enumerate(worlds):
-            if not isinstance(world, WorldPerturbation):
-                raise TypeError(f"worlds[{i}] must be a WorldPerturbation, got {world!r}")
+        worlds, ring_rows = checked_worlds(worlds, delay_capacity)
         self.worlds = worlds
         self._description = description
         self._timestep, self._integrator = timestep, integrator
@@ -164,12 +220,8 @@ class BatchedMujocoPlant:
         self._datas = [mujoco.MjData(m) for _ in range(max(nthread, 1))]
         self._nsensordata = int(m.nsensordata)
         self._outputs: dict[int, tuple[FloatArray, FloatArray]] = {}
-        if isinstance(delay_capacity, bool) or not isinstance(delay_capacity, int):
-            raise ValueError(
-                f"delay_capacity must be a whole number of ticks, got {delay_capacity!r}"
-            )
         # Delay: a ring of the last (longest delay + 1) commands per world.
-        self._ring = np.zeros((max(delay_capacity, *(w.delay_ticks for w in worlds)) + 1, N, n))
+        self._ring = np.zeros((ring_rows, N, n))
         self._ticks = np.zeros(N, dtype=np.int64)
         self._rows = np.arange(N)
         self._rngs = [w.sensors.generator() for w in worlds]
@@ -289,11 +341,7 @@ class BatchedMujocoPlant:
         """
         if not isinstance(world, WorldPerturbation):
             raise TypeError(f"world must be a WorldPerturbation, got {world!r}")
-        if world.delay_ticks >= self._ring.shape[0]:
-            raise ValueError(
-                f"delay_ticks {world.delay_ticks} exceeds this batch's delay_capacity "
-                f"{self._ring.shape[0] - 1}; build it with delay_capacity={world.delay_ticks}"
-            )
+        check_delay_fits(world, self._ring.shape[0])
         plant = self._single(world)
         self._plants[index] = plant
         self._models[index] = plant.mj_model
@@ -304,17 +352,10 @@ class BatchedMujocoPlant:
         self._derive()
 
     def _single(self, world: WorldPerturbation) -> MujocoPlant:
-        return MujocoPlant(
-            self._description,
-            timestep=self._timestep,
-            friction=world.friction,
-            sensors=world.sensors,
-            integrator=self._integrator,
-            apply_torque_limits=self._apply_torque_limits,
-            mass_scale=world.mass_scale,
-            payload=world.payload,
-            collision=self._collision,
-        )
+        return world_plant(
+            self._description, world, timestep=self._timestep, integrator=self._integrator,
+            apply_torque_limits=self._apply_torque_limits, collision=self._collision,
+        )  # fmt: skip
 
     def _derive(self) -> None:
         """The per-world tables that follow from ``worlds``."""
@@ -359,16 +400,7 @@ class BatchedMujocoPlant:
     # -------------------------------------------------------------------------- internals
 
     def _rows_of(self, name: str, value: ArrayLike, k: int | None) -> FloatArray:
-        """``value`` as k rows of n (a single (n,) row is repeated)."""
-        k = self._num_worlds if k is None else k
-        array = np.asarray(value, dtype=float)
-        if array.shape == (self._dof,):
-            array = np.broadcast_to(array, (k, self._dof))
-        if array.shape != (k, self._dof):
-            raise DimensionMismatch(name, (k, self._dof), array.shape)
-        if not np.isfinite(array).all():
-            raise NonFiniteValue(name, array)
-        return array
+        return world_rows(name, value, self._num_worlds if k is None else k, self._dof)
 
     def _delay(self, tau: FloatArray) -> FloatArray:
         """The command each world applies now: its own from ``delay_ticks`` ticks ago."""

@@ -21,7 +21,14 @@ import warp as wp
 from numpy.typing import NDArray
 
 from roboctl._validation import ArrayLike
-from roboctl.batch.plant import BatchReading, WorldPerturbation
+from roboctl.batch.plant import (
+    BatchReading,
+    WorldPerturbation,
+    check_delay_fits,
+    checked_worlds,
+    world_plant,
+    world_rows,
+)
 from roboctl.errors import DimensionMismatch, NonFiniteValue, RoboctlError
 from roboctl.models.description import RobotDescription
 from roboctl.models.friction import ViscousCoulombFriction
@@ -248,15 +255,9 @@ class BatchedWarpPlant:
         device: str | None = None,
         delay_capacity: int = 0,
     ) -> None:
-        worlds = tuple(worlds)
-        if not worlds:
-            raise ValueError("a batch needs at least one world; pass one WorldPerturbation each")
+        worlds, ring_rows = checked_worlds(worlds, delay_capacity)
         for i, world in enumerate(worlds):
             _check_supported(i, world)
-        if isinstance(delay_capacity, bool) or not isinstance(delay_capacity, int):
-            raise ValueError(
-                f"delay_capacity must be a whole number of ticks, got {delay_capacity!r}"
-            )
         self.device = _device(device)
         self.worlds = worlds
         self._description = description
@@ -287,10 +288,7 @@ class BatchedWarpPlant:
                 field = getattr(self._model, name)
                 values = np.stack([getattr(m, name) for m in rows])
                 field.assign(wp.array(values, dtype=field.dtype))
-            self._ring = wp.zeros(
-                (max(delay_capacity, *(w.delay_ticks for w in worlds)) + 1, N, n),
-                dtype=wp.float32,
-            )
+            self._ring = wp.zeros((ring_rows, N, n), dtype=wp.float32)
             self._ticks = wp.zeros(N, dtype=wp.int32)
             self._delays = wp.array([w.delay_ticks for w in worlds], dtype=wp.int32)
             self._zero_start = wp.array(
@@ -453,11 +451,7 @@ class BatchedWarpPlant:
                 the batch was not built to vary, or its delay exceeds ``delay_capacity``.
         """
         _check_supported(index, world)
-        if world.delay_ticks >= self._ring.shape[0]:
-            raise ValueError(
-                f"delay_ticks {world.delay_ticks} exceeds this batch's delay_capacity "
-                f"{self._ring.shape[0] - 1}; build it with delay_capacity={world.delay_ticks}"
-            )
+        check_delay_fits(world, self._ring.shape[0])
         model = self._single(world).mj_model
         fixed = sorted(set(self._differing(model)) - set(self._batched))
         if fixed:
@@ -521,16 +515,10 @@ class BatchedWarpPlant:
         return scratch
 
     def _single(self, world: WorldPerturbation) -> MujocoPlant:
-        return MujocoPlant(
-            self._description,
-            timestep=self._timestep,
-            friction=world.friction,
-            integrator=self._integrator,
-            apply_torque_limits=self._apply_torque_limits,
-            mass_scale=world.mass_scale,
-            payload=world.payload,
-            collision=self._collision,
-        )
+        return world_plant(
+            self._description, world, timestep=self._timestep, integrator=self._integrator,
+            apply_torque_limits=self._apply_torque_limits, collision=self._collision,
+        )  # fmt: skip
 
     def _differing(self, model: mujoco.MjModel) -> list[str]:
         """MuJoCo Warp model fields in which ``model`` differs from the batch's first world;
@@ -606,15 +594,7 @@ class BatchedWarpPlant:
         )
 
     def _rows_of(self, name: str, value: ArrayLike, k: int) -> FloatArray:
-        """``value`` as k rows of n (a single (n,) row is repeated)."""
-        array = np.asarray(value, dtype=float)
-        if array.shape == (self._dof,):
-            array = np.broadcast_to(array, (k, self._dof))
-        if array.shape != (k, self._dof):
-            raise DimensionMismatch(name, (k, self._dof), array.shape)
-        if not np.isfinite(array).all():
-            raise NonFiniteValue(name, array)
-        return array
+        return world_rows(name, value, k, self._dof)
 
     def __repr__(self) -> str:
         return (

@@ -198,9 +198,9 @@ def build_parser() -> argparse.ArgumentParser:
                           help="environment copies stepped together (default 1)")  # fmt: skip
     # Plain strings: the EnvBackend enum lives in roboctl.learning, too heavy for the parser.
     training.add_argument(
-        "--backend", choices=["single", "cpu", "gpu"], default="single",
+        "--backend", choices=["single", "cpu"], default="single",
         help="single: one environment per copy (rigid-body physics); cpu: all copies in one "
-        "batched MuJoCo plant on MuJoCo's thread pool; gpu: MuJoCo Warp (gpu extra, CUDA)",
+        "batched MuJoCo plant on MuJoCo's thread pool",
     )  # fmt: skip
 
     demo = commands.add_parser(

@@ -61,6 +61,7 @@ from typing import Any, NamedTuple
 
 from roboctl.errors import RoboctlError
 from roboctl.experiments.metrics import METRIC_LABELS
+from roboctl.experiments.output_folder import replace_file
 from roboctl.experiments.scenario import Scenario, ScenarioError
 from roboctl.experiments.sweep import Sweep
 from roboctl.experiments.sweep_backends import (
@@ -803,7 +804,5 @@ def _finite_or_text(value: float) -> float | str:
 
 
 def _write_json(path: Path, data: Any) -> None:
-    """Atomically (as the sweep writes its manifest)."""
-    partial = path.with_suffix(path.suffix + ".partial")
-    partial.write_text(json.dumps(data, indent=2) + "\n")
-    os.replace(partial, path)
+    """Atomically and never through a link, as the sweep writes its manifest."""
+    replace_file(path, (json.dumps(data, indent=2) + "\n").encode())

@@ -14,6 +14,3 @@ class EnvBackend(enum.Enum):
     CPU_BATCH = "cpu"
     """Every copy in one batched MuJoCo plant stepped by MuJoCo's thread pool
     (:class:`~roboctl.batch.vector_env.BatchedManipulatorEnv`); physics: always MuJoCo."""
-    GPU = "gpu"
-    """Every copy on a GPU with MuJoCo Warp (``roboctl.batch.warp_plant``, the ``gpu`` extra
-    and a CUDA device); physics: MuJoCo Warp, float32."""

@@ -3,7 +3,6 @@
 from __future__ import annotations
 
 import dataclasses
-import importlib
 
 import gymnasium as gym
 
@@ -20,8 +19,6 @@ ENTRY_POINT = "roboctl.learning.manipulator_env:ManipulatorEnv"
 #: the vector entry point when one is registered) builds the batched MuJoCo environment;
 #: ``vectorization_mode="sync"`` gives N single environments instead.
 VECTOR_ENTRY_POINT = "roboctl.batch.vector_env:BatchedManipulatorEnv"
-#: The module the GPU backend lives in (MuJoCo Warp, the ``gpu`` extra).
-GPU_BACKEND_MODULE = "roboctl.batch.warp_plant"
 
 #: Registered ids and their default configs (pass ``config=`` to ``gymnasium.make`` to change
 #: any field, e.g. ``dataclasses.replace(ENVIRONMENTS[id], robot="panda")``).
@@ -77,22 +74,6 @@ def make_env(env_id: str, config: EnvConfig | None = None) -> gym.Env:
     return gym.make(env_id, config=config)
 
 
-def require_gpu_backend() -> None:
-    """Check that the GPU backend can load, before any long work.
-
-    Raises:
-        ImportError: When ``roboctl.batch.warp_plant`` is not importable.
-    """
-    try:
-        importlib.import_module(GPU_BACKEND_MODULE)  # it imports Warp
-    except ImportError as e:
-        raise ImportError(
-            f"the GPU backend needs {GPU_BACKEND_MODULE} importable ({e}; MuJoCo Warp: pip "
-            "install 'roboctl[gpu]', and a CUDA device); use the cpu backend "
-            "(EnvBackend.CPU_BATCH) here"
-        ) from e
-
-
 def make_vector_env(
     env_id: str,
     num_envs: int,
@@ -110,14 +91,12 @@ def make_vector_env(
         backend: ``SINGLE``: single environments stepped in lock-step (``SyncVectorEnv``),
             on ``config.plant_kind``'s physics (rigid-body by default); ``CPU_BATCH``: one
             :class:`~roboctl.batch.vector_env.BatchedManipulatorEnv` (MuJoCo physics, its
-            thread pool). ``GPU`` is trained through the GPU backend's own module.
+            thread pool).
 
     Raises:
         UnknownName: For an id that is not registered.
         ValueError: For ``num_envs`` < 1.
         TypeError: For a backend that is not an :class:`EnvBackend` member.
-        ImportError: For the GPU backend when it is not installed.
-        NotImplementedError: For the GPU backend otherwise (its module builds its batch).
     """
     if num_envs < 1:
         raise ValueError(f"num_envs must be at least 1, got {num_envs}")
@@ -131,10 +110,4 @@ def make_vector_env(
         from roboctl.batch.vector_env import BatchedManipulatorEnv
 
         return BatchedManipulatorEnv(num_envs, config if config is not None else default)
-    if backend is EnvBackend.GPU:
-        require_gpu_backend()
-        raise NotImplementedError(
-            "make_vector_env builds CPU environments only; build the GPU batch with "
-            f"{GPU_BACKEND_MODULE}"
-        )
     return gym.vector.SyncVectorEnv([lambda: make_env(env_id, config) for _ in range(num_envs)])

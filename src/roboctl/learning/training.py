@@ -34,7 +34,6 @@ from roboctl.learning.registration import (
     env_config,
     make_env,
     register_environments,
-    require_gpu_backend,
 )
 from roboctl.models.builtin import load_robot
 
@@ -125,8 +124,6 @@ def train(
     Raises:
         UnknownName: For an unregistered id.
         ValueError: For a non-positive budget or copy count.
-        ImportError: For the GPU backend without ``roboctl.batch.warp_plant``.
-        NotImplementedError: For the GPU backend otherwise.
     """
     register_environments()
     if steps < 1 or n_envs < 1:
@@ -137,11 +134,6 @@ def train(
         raise TypeError(
             f"backend must be an EnvBackend member, got {backend!r}; "
             f"choose one of {', '.join(m.name for m in EnvBackend)}"
-        )
-    if backend is EnvBackend.GPU:
-        require_gpu_backend()
-        raise NotImplementedError(
-            "train() does not drive the GPU backend yet; use backend=EnvBackend.CPU_BATCH"
         )
     config = config if config is not None else env_config(env_id)
     if backend is EnvBackend.CPU_BATCH:
