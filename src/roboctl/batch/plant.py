@@ -118,8 +118,9 @@ def world_plant(
     apply_torque_limits: bool,
     collision: CollisionGeometry,
 ) -> MujocoPlant:
-    """The single plant of one world: its perturbed model is the one a batch steps (the model
-    building is MujocoPlant's, never a second copy)."""
+    """The single plant of one world (``timestep`` [s]; the world's payload [kg], mass scale
+    [-] and friction): its perturbed model is the one a batch steps (the model building is
+    MujocoPlant's, never a second copy)."""
     return MujocoPlant(
         description,
         timestep=timestep,
@@ -134,7 +135,8 @@ def world_plant(
 
 
 def world_rows(name: str, value: ArrayLike, k: int, dof: int) -> FloatArray:
-    """``value`` as ``k`` finite rows of ``dof`` (a single ``(dof,)`` row is repeated)."""
+    """``value`` (joint positions [rad] or velocities [rad/s]) as ``k`` finite rows of ``dof``
+    (a single ``(dof,)`` row is repeated)."""
     array = np.asarray(value, dtype=float)
     if array.shape == (dof,):
         array = np.broadcast_to(array, (k, dof))
