@@ -1,9 +1,18 @@
 """Batch benchmark: robots stepped per second by the batched MuJoCo plant against N separate
 MujocoPlants in a Python loop (same run, same machine), panda Track environment steps per
-second, batched VectorEnv against the single environment, and PPO's wall time for a fixed
-budget on the single environment against the CPU batch (with the SB3 VecEnv step it calls).
+second, batched VectorEnv against the single environment, PPO's wall time for a fixed
+budget on the single environment against the CPU batch (with the SB3 VecEnv step it calls),
+and, with ``--criterion``, PPO's wall time to the error-halving criterion, single against
+batched.
 
-Run: python benchmarks/bench_batch.py [--json] [--quick] [--ppo-steps STEPS]
+Run: python benchmarks/bench_batch.py [--json] [--quick] [--ppo-steps STEPS] [--criterion]
+
+The error-halving criterion is the learning tests' (tests/learning/test_training.py,
+tests/batch/test_training.py): planar2 Track, the trained policy's RMS tracking error on the
+four held-out evaluation tasks below half the untrained PPO policy's. train() cannot resume,
+so each backend trains from scratch on a ladder of budgets (``CRITERION_BUDGETS``) until one
+meets the criterion; its training wall time (evaluations excluded) is the time to criterion,
+at the ladder's resolution.
 
 A plant step is one control period: 10 plant steps of 1 ms, the panda Track task's. Per-call
 figures are the median and the 99th percentile of individually timed calls. Throughputs are
@@ -46,6 +55,9 @@ SUBSTEPS = 10
 COUNTS = (1, 16, 64, 256)
 #: PPO runs: (backend, environment copies).
 PPO_RUNS = ((EnvBackend.SINGLE, 1), (EnvBackend.CPU_BATCH, 16), (EnvBackend.CPU_BATCH, 64))
+#: Error-halving runs: (backend, environment copies), and the budgets tried [env steps].
+CRITERION_RUNS = ((EnvBackend.SINGLE, 1), (EnvBackend.CPU_BATCH, 8), (EnvBackend.CPU_BATCH, 16))
+CRITERION_BUDGETS = (1500, 3000, 6000, 12_000, 24_000)
 
 
 class Timing:
@@ -206,12 +218,84 @@ def ppo_rows(steps: int, budget_s: float) -> list[dict[str, Any]]:
     return rows
 
 
+CRITERION_ENV = "roboctl/Track-v1"
+
+
+def untrained_error() -> float:
+    """RMS tracking error [rad] of the untrained PPO policy (stable-baselines3's initial
+    weights, seed 0) on the learning tests' four held-out tasks: the criterion's reference."""
+    from stable_baselines3 import PPO
+
+    from roboctl.learning import PolicyController, PolicyInterface, evaluate_policy
+    from roboctl.learning.numpy_actor import NumpyActor
+    from roboctl.learning.registration import make_env
+    from roboctl.models.builtin import load_robot
+
+    config = ENVIRONMENTS[CRITERION_ENV]
+    untrained = PPO(
+        "MlpPolicy",
+        make_env(CRITERION_ENV),
+        seed=0,
+        policy_kwargs={"net_arch": {"pi": [64, 64], "vf": [64, 64]}},
+    )
+    actor = NumpyActor.from_model(untrained, Algorithm.PPO)
+    controller = PolicyController(actor, PolicyInterface(config, load_robot(config.robot)))
+    return evaluate_policy(controller, config, config.plant, episodes=4).rms_joint_error_rad
+
+
+def criterion_row(
+    backend: EnvBackend,
+    count: int,
+    before: float,
+    budgets: tuple[int, ...] = CRITERION_BUDGETS,
+    device: str | None = None,
+) -> dict[str, Any]:
+    """PPO from scratch on each budget in turn until the trained error is below half of
+    ``before`` [rad]; the first such budget's training wall time."""
+    from roboctl.learning import PolicyController, evaluate_policy
+    from roboctl.learning.training import train
+
+    config = ENVIRONMENTS[CRITERION_ENV]
+    row: dict[str, Any] = {"backend": backend.value, "envs": count, "untrained_rad": before}
+    row.update(steps=None, wall_s=None, error_rad=None, tried=[])
+    for steps in budgets:
+        with tempfile.TemporaryDirectory() as out:
+            result = train(
+                Algorithm.PPO, CRITERION_ENV, steps, out, seed=0, n_envs=count,
+                backend=backend, eval_every=0, device=device,
+            )  # fmt: skip
+            trained = PolicyController.load(out)
+        error = evaluate_policy(trained, config, config.plant, episodes=4).rms_joint_error_rad
+        row["tried"].append((steps, result.wall_time_s, error))
+        if error < 0.5 * before:
+            row.update(steps=steps, wall_s=result.wall_time_s, error_rad=error)
+            break
+    return row
+
+
+def criterion_rows(budgets: tuple[int, ...] = CRITERION_BUDGETS) -> list[dict[str, Any]]:
+    """Training wall time until PPO halves the untrained policy's tracking error, per backend
+    (the learning tests' task, evaluation and margin)."""
+    before = untrained_error()
+    rows = [criterion_row(backend, count, before, budgets) for backend, count in CRITERION_RUNS]
+    single = rows[0]["wall_s"]
+    for row in rows:
+        met = single is not None and row["wall_s"] is not None
+        row["vs_single"] = single / row["wall_s"] if met else None
+    return rows
+
+
 def main() -> None:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     parser.add_argument("--json", action="store_true", help="print the figures as JSON")
     parser.add_argument("--quick", action="store_true", help="0.3 s per figure instead of 1 s")
     parser.add_argument(
         "--ppo-steps", type=int, default=4096, help="PPO budget per run [env steps]"
+    )
+    parser.add_argument(
+        "--criterion",
+        action="store_true",
+        help="also time PPO to the error-halving criterion (minutes)",
     )
     args = parser.parse_args()
     budget = 0.3 if args.quick else 1.0
@@ -223,6 +307,7 @@ def main() -> None:
         "plant": plant_rows(budget),
         "env": env_rows(budget),
         "ppo": ppo_rows(args.ppo_steps, budget),
+        "criterion": criterion_rows() if args.criterion else [],
     }
     if args.json:
         print(json.dumps(results, indent=2))
@@ -283,6 +368,28 @@ def main() -> None:
             f"{row['env_steps_per_s']:,.0f}",
         )
     console.print(ppo_table)
+    if not results["criterion"]:
+        return
+    first = results["criterion"][0]
+    criterion_table = Table(
+        title="planar2 Track: PPO training wall time to half the untrained tracking error "
+        f"({first['untrained_rad']:.3f} rad), budgets {list(CRITERION_BUDGETS)}"
+    )
+    columns = ("backend", "envs", "steps", "wall s", "error rad", "vs single", "tried")
+    for column in columns:
+        criterion_table.add_column(column, justify="right")
+    for row in results["criterion"]:
+        met = row["wall_s"] is not None
+        criterion_table.add_row(
+            str(row["backend"]),
+            f"{row['envs']:.0f}",
+            f"{row['steps']}" if met else "not met",
+            f"{row['wall_s']:.1f}" if met else "-",
+            f"{row['error_rad']:.3f}" if met else "-",
+            f"{row['vs_single']:.2f}×" if row["vs_single"] is not None else "-",
+            ", ".join(f"{s}: {w:.1f} s, {e:.3f} rad" for s, w, e in row["tried"]),
+        )
+    console.print(criterion_table)
 
 
 if __name__ == "__main__":

@@ -17,6 +17,7 @@ median over the repeats. Quote the ratios; the microseconds are the machine's of
 Rows:
 
 * ``pin.rnea`` and ``pin.computeAllTerms`` on a bare Pinocchio model and data;
+* the panda's friction compensation (``SigmoidFriction.torque`` on a 7-vector; target < 1 µs);
 * every registered law's ``compute`` (``policy`` needs a trained artifact and is left out);
   task-space laws get a TaskReference near the current tool pose (``hybrid`` one with a 10 N
   contact target on a horizontal surface);
@@ -64,6 +65,10 @@ TARGETS = {
     "osc": 8.0,
     "hybrid": 10.0,
 }
+#: The panda's friction compensation on its own (issue 16: < 1 µs, an absolute target).
+FRICTION_ROW = "SigmoidFriction.torque (panda)"
+FRICTION_TARGET_US = 1.0
+NO_FRICTION_ROW = "computed_torque, no friction compensation"
 #: Registered laws that cannot be built from defaults alone.
 NEEDS_ARTIFACT = {name for name, entry in CONTROLLERS.items() if entry.needs_artifact}
 #: Plant steps between resets to the start state.
@@ -95,7 +100,10 @@ def run(
     pin_data = pin_model.createData()
     a = rng.uniform(-1.0, 1.0, n)
     items: dict[str, Callable[[], tuple[float, float]]] = {
-        "pin.computeAllTerms": _timed(lambda: pin.computeAllTerms(pin_model, pin_data, q, v), calls)
+        "pin.computeAllTerms": _timed(
+            lambda: pin.computeAllTerms(pin_model, pin_data, q, v), calls
+        ),
+        FRICTION_ROW: _timed(lambda: friction.torque(v), calls),
     }
     for name, entry in CONTROLLERS.items():
         if name in NEEDS_ARTIFACT or (only is not None and name not in only):
@@ -105,6 +113,12 @@ def run(
         ref = contact_ref if name == "hybrid" else task_ref if entry.task_space else joint_ref
         controller.reset(state)
         items[name] = _timed(lambda c=controller, r=ref: c.compute(state, r), calls)
+    if only is None or "computed_torque" in only:
+        # Friction compensation as the law pays it (fused into its kernel): the difference to
+        # the computed_torque row.
+        bare = build_controller("computed_torque", model, friction=None).controller
+        bare.reset(state)
+        items[NO_FRICTION_ROW] = _timed(lambda: bare.compute(state, joint_ref), calls)
     if only is None:  # the full table: plants and the closed loop too
         gravity = model.gravity(q)
         for label, plant in (
@@ -215,7 +229,18 @@ def main() -> None:
             "" if target is None else f"≤ {target:g}",
             verdict,
         )
-    Console().print(table)
+    console = Console()
+    console.print(table)
+    friction_us = rows[FRICTION_ROW]["p50"]
+    met = "met" if friction_us is not None and friction_us < FRICTION_TARGET_US else "not met"
+    console.print(f"friction compensation alone p50 {friction_us:.2f} µs (target < 1 µs: {met})")
+    if NO_FRICTION_ROW in rows and "computed_torque" in rows:
+        inside = rows["computed_torque"]["p50"] - rows[NO_FRICTION_ROW]["p50"]  # type: ignore[operator]
+        met = "met" if inside < FRICTION_TARGET_US else "not met"
+        console.print(
+            f"friction compensation inside computed torque p50 {inside:.2f} µs (the law with it "
+            f"minus the law without; target < 1 µs: {met})"
+        )
 
 
 if __name__ == "__main__":

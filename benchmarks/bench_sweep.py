@@ -1,6 +1,16 @@
-"""Sweep benchmark: local-backend throughput with 1 and 2 workers, and the harness's overhead.
+"""Sweep benchmark: local-backend throughput with 1 and 2 workers, and the harness's overhead;
+with ``--robustness``, the batch backend against the two-worker pool instead.
 
 Run: python benchmarks/bench_sweep.py [--runs N] [--repeats R] [--duration S] [--json]
+     python benchmarks/bench_sweep.py --robustness [--repeats R] [--json]
+
+``--robustness``: wall time of the 48-run robustness sweep (``examples/sweeps/robustness.toml``:
+Panda, 2 s, four laws, Kalman estimator, encoder quantisation, safety layer) on the batch
+backend and on the local pool with two workers, alternating, each ``run_sweep`` in a fresh
+Python process (timed inside it, from the call to its return: both pay their cold imports,
+e.g. python-control for the H∞ law, the pool once per worker); the medians of ``--repeats``
+and their ratio, the batch's fallbacks, and whether every record's deterministic metrics
+are equal between the two (they must be: exactly).
 
 The workload is the Panda on the MuJoCo plant (1 kHz, Gaz friction, encoder noise), PD +
 gravity and computed torque, ``--duration`` simulated seconds per run. Figures:
@@ -27,6 +37,8 @@ import argparse
 import json
 import os
 import statistics
+import subprocess
+import sys
 import tempfile
 import time
 from collections.abc import Callable
@@ -93,13 +105,94 @@ def timed_sweep(sweep: Sweep, workers: int) -> dict[str, float]:
     }
 
 
+ROBUSTNESS = Path(__file__).resolve().parents[1] / "examples" / "sweeps" / "robustness.toml"
+
+#: The child that runs one sweep and reports its wall time and records (one JSON line).
+CHILD = """
+import json, sys, tempfile, time
+from roboctl.experiments.sweep import load_sweep
+from roboctl.experiments.sweep_backends import SweepBackend
+from roboctl.experiments.sweep_runner import run_sweep
+sweep = load_sweep(sys.argv[1])
+sweep.points
+workers = int(sys.argv[3]) or None
+with tempfile.TemporaryDirectory() as out:
+    start = time.perf_counter()
+    result = run_sweep(sweep, backend=SweepBackend(sys.argv[2]), workers=workers, out_dir=out,
+                       progress=False)
+    wall = time.perf_counter() - start
+records = {r.run_id: [r.error, r.deterministic_metrics()] for r in result.records}
+print(json.dumps({"wall_s": wall, "fell_back": result.fell_back, "records": records}))
+"""
+
+
+def sweep_in_child(backend: str, workers: int) -> dict[str, Any]:
+    """One robustness sweep in a fresh process (``workers`` 0: the backend's default)."""
+    done = subprocess.run(
+        [sys.executable, "-c", CHILD, str(ROBUSTNESS), backend, str(workers)],
+        capture_output=True, text=True, check=True,
+        env={**os.environ, "OPENBLAS_NUM_THREADS": "1"},
+    )  # fmt: skip
+    result: dict[str, Any] = json.loads(done.stdout.splitlines()[-1])
+    return result
+
+
+def robustness(repeats: int, as_json: bool) -> None:
+    """The batch backend against the two-worker local pool on the robustness sweep."""
+    walls: dict[str, list[float]] = {"batch": [], "local x2": []}
+    equal, fell_back, runs = [], [], 0
+    for _ in range(repeats):
+        batch = sweep_in_child("batch", 0)
+        pool = sweep_in_child("local", 2)
+        walls["batch"].append(batch["wall_s"])
+        walls["local x2"].append(pool["wall_s"])
+        equal.append(batch["records"] == pool["records"])
+        fell_back.append(batch["fell_back"])
+        runs = len(pool["records"])
+    ratio = statistics.median(p / b for b, p in zip(walls["batch"], walls["local x2"], strict=True))
+    results = {
+        "runs": runs,
+        "wall_s": walls,
+        "median_wall_s": {k: statistics.median(v) for k, v in walls.items()},
+        "speedup_batch_over_pool": ratio,
+        "records_equal": equal,
+        "batch_fell_back": fell_back,
+        "cpu_count": os.cpu_count(),
+        "load_average": os.getloadavg(),
+    }
+    if as_json:
+        print(json.dumps(results))
+        return
+    console = Console()
+    table = Table(title=f"robustness sweep ({runs} runs), wall time, medians of {repeats}")
+    for column in ("backend", "median [s]", "repeats [s]"):
+        table.add_column(column, justify="left" if column == "backend" else "right")
+    for name, values in walls.items():
+        table.add_row(
+            name, f"{statistics.median(values):.2f}", " ".join(f"{v:.2f}" for v in values)
+        )
+    console.print(table)
+    console.print(
+        f"batch / two-worker pool: {ratio:.2f}× faster (median of per-repeat ratios); "
+        f"records equal in every repeat: {all(equal)}; batch fallbacks: {fell_back}\n"
+        f"load average after the run: {', '.join(f'{x:.2f}' for x in os.getloadavg())} "
+        f"on {os.cpu_count()} cores"
+    )
+
+
 def main() -> None:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     parser.add_argument("--runs", type=int, default=32, help="runs per sweep (even)")
     parser.add_argument("--repeats", type=int, default=3, help="repeats (medians are quoted)")
     parser.add_argument("--duration", type=float, default=2.0, help="simulated s per run")
     parser.add_argument("--json", action="store_true", help="print one JSON object")
+    parser.add_argument(
+        "--robustness", action="store_true", help="batch backend vs the 2-worker pool instead"
+    )
     args = parser.parse_args()
+    if args.robustness:
+        robustness(args.repeats, args.json)
+        return
 
     base = Scenario.from_dict(
         {"robot": "panda", "duration": args.duration, "sensors": {"encoder_noise_rad": 1e-5}}

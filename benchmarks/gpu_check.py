@@ -1,16 +1,25 @@
-"""GPU check: the MuJoCo Warp batch's equivalence test, then its throughput, on one device.
+"""GPU check: the MuJoCo Warp batch's equivalence tests, its throughput, and PPO on it, on one
+device.
 
 Run: python benchmarks/gpu_check.py [--device cuda|cpu] [--json]
 
 1. Equivalence: ``tests/batch/test_warp_plant.py`` (the batch against N separate
-   MujocoPlants to a float32 tolerance, plus its interface tests) on the chosen device, with
-   64 heterogeneous worlds on CUDA (6 on the CPU device).
+   MujocoPlants to a float32 tolerance, plus its interface tests) and
+   ``tests/batch/test_gpu_training.py`` (the torch environment against the CPU batch, a short
+   skrl PPO run, the policy it writes) on the chosen device, with 64 heterogeneous worlds on
+   CUDA (6 on the CPU device).
 2. Throughput: the panda batch with a PD law evaluated on the device, one tick = 10 plant
    steps of 1 ms (the Track task's control period), for N = 1k, 4k and 16k worlds on CUDA
    (16 and 64 with ``--device cpu``, a smoke run). Per tick: median and p99 of individually
    timed ticks (each synchronised); env steps/s = worlds × ticks / total time; plant steps/s
    ten times that. Target from issue 17: ≥ 500k env steps/s with 4,096 worlds on one
    H100-class GPU (reported, not enforced; ``--require-target`` enforces it).
+3. Training: ``train(..., backend=EnvBackend.GPU)`` (skrl's PPO) on the panda Track task with
+   1,024 copies for 64 steps each on CUDA (4 copies, 32 steps on the CPU device), then the
+   torch environment's own steps/s (random actions, ended copies reset within the step); then
+   the learning tests' criterion (benchmarks/bench_batch.py): 3,000 PPO steps on 8 copies of
+   planar2 Track must halve the untrained policy's tracking error (about 50 s on the CPU
+   device; measured there: 0.642 -> 0.208 rad).
 
 Prints PASS or FAIL per part and overall; exits 1 on any failure. Runs in well under five
 minutes on one GPU once Warp's kernel cache is warm (the first run compiles MuJoCo Warp's
@@ -20,11 +29,13 @@ kernels: about a minute on CUDA, up to two on a busy CPU).
 from __future__ import annotations
 
 import argparse
+import dataclasses
 import json
 import os
 import platform
 import subprocess
 import sys
+import tempfile
 import time
 from pathlib import Path
 from typing import Any
@@ -63,7 +74,8 @@ def equivalence(device: str, timeout_s: float) -> dict[str, Any]:
     env = dict(os.environ, ROBOCTL_WARP_DEVICE=device)
     env["ROBOCTL_WARP_WORLDS"] = "64" if device.startswith("cuda") else "6"
     command = [sys.executable, "-m", "pytest", "-q", "-s", "-p", "no:cacheprovider"]
-    command.append(str(ROOT / "tests" / "batch" / "test_warp_plant.py"))
+    for name in ("test_warp_plant.py", "test_gpu_training.py"):
+        command.append(str(ROOT / "tests" / "batch" / name))
     start = time.perf_counter()
     try:
         done = subprocess.run(
@@ -141,6 +153,61 @@ def throughput(device: str, count: int, budget_s: float) -> dict[str, Any]:
     }
 
 
+def training(device: str, count: int, steps_per_env: int, budget_s: float) -> dict[str, Any]:
+    """PPO through ``train`` on the GPU backend, then the torch environment's step rate."""
+    import torch
+
+    from roboctl.batch.torch_env import TorchBatchedEnv
+    from roboctl.learning import Algorithm, train
+    from roboctl.learning.env_backend import EnvBackend
+    from roboctl.learning.policy_file import load_policy
+    from roboctl.learning.registration import ENVIRONMENTS
+
+    env_id = "roboctl/Track-v1"
+    config = dataclasses.replace(ENVIRONMENTS[env_id], robot="panda")
+    with tempfile.TemporaryDirectory() as out:
+        result = train(
+            Algorithm.PPO,
+            env_id,
+            count * steps_per_env,
+            out,
+            config=config,
+            n_envs=count,
+            backend=EnvBackend.GPU,
+            device=device,
+        )
+        loaded = load_policy(out)  # the policy files roboctl runs without torch
+    env = TorchBatchedEnv(count, config, device=device)
+    env.reset()
+    generator = torch.Generator().manual_seed(0)
+    actions = torch.rand((count, 7), generator=generator).to(env.device) * 0.4 - 0.2
+    for _ in range(3):
+        env.step(actions)
+    ticks = 0
+    begin = time.perf_counter()
+    while ticks < 10 or time.perf_counter() - begin < budget_s:
+        env.step(actions)
+        ticks += 1
+    total = time.perf_counter() - begin
+    env.close()
+    from bench_batch import criterion_row, untrained_error  # beside this script
+
+    halving = criterion_row(EnvBackend.GPU, 8, untrained_error(), (3000,), device=device)
+    return {
+        "envs": count,
+        "criterion_untrained_rad": halving["untrained_rad"],
+        "criterion_trained_rad": halving["tried"][0][2],
+        "criterion_wall_s": halving["tried"][0][1],
+        "torch_device": str(env.device),
+        "ppo_steps": result.steps,
+        "ppo_wall_s": result.wall_time_s,
+        "ppo_env_steps_per_s": result.steps / result.wall_time_s,
+        "env_steps_per_s": count * ticks / total,
+        "policy_layers": list(loaded.description.layer_sizes),
+        "passed": loaded.description.steps == result.steps and halving["steps"] is not None,
+    }
+
+
 def main() -> int:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     parser.add_argument("--device", default="cuda", help="Warp device: cuda (default), cpu")
@@ -166,7 +233,7 @@ def main() -> int:
         "python": platform.python_version(),
         "warp": wp.__version__,
     }
-    result["equivalence"] = equivalence(args.device, timeout_s=150.0)
+    result["equivalence"] = equivalence(args.device, timeout_s=200.0)
     rows = []
     for count in counts:
         try:
@@ -174,10 +241,16 @@ def main() -> int:
         except Exception as e:  # a failure is reported, and the others still run
             rows.append({"worlds": count, "passed": False, "error": f"{type(e).__name__}: {e}"})
     result["throughput"] = rows
+    try:
+        learned = training(args.device, 1024 if cuda else 4, 64 if cuda else 32, budget)
+    except Exception as e:  # reported like a throughput failure
+        learned = {"passed": False, "error": f"{type(e).__name__}: {e}"}
+    result["training"] = learned
     target_rows = [r for r in rows if r["worlds"] == TARGET_WORLDS and "env_steps_per_s" in r]
     met = bool(target_rows) and target_rows[0]["env_steps_per_s"] >= TARGET_STEPS_PER_S
     result["target_met"] = met if cuda else None
     passed = result["equivalence"]["passed"] and all(r["passed"] for r in rows)
+    passed = passed and learned["passed"]
     if args.require_target and cuda:
         passed = passed and met
     result["passed"] = passed
@@ -198,6 +271,21 @@ def main() -> int:
             f"p99 {r['tick_p99_ms']:8.2f} ms; {r['env_steps_per_s']:>12,.0f} env steps/s, "
             f"{r['plant_steps_per_s']:>13,.0f} plant steps/s; diverged {r['diverged']}; "
             f"build {r['build_s']:.1f} s  {'PASS' if r['passed'] else 'FAIL'}"
+        )
+    if "error" in learned:
+        print(f"training: FAIL {learned['error']}")
+    else:
+        print(
+            f"training (skrl PPO, {learned['envs']} copies, tensors on "
+            f"{learned['torch_device']}): {learned['ppo_steps']} steps in "
+            f"{learned['ppo_wall_s']:.1f} s = {learned['ppo_env_steps_per_s']:,.0f} steps/s; "
+            f"torch env alone {learned['env_steps_per_s']:,.0f} env steps/s"
+        )
+        print(
+            f"  error-halving: 3000 steps on 8 copies in {learned['criterion_wall_s']:.1f} s: "
+            f"{learned['criterion_untrained_rad']:.3f} -> "
+            f"{learned['criterion_trained_rad']:.3f} rad  "
+            f"{'PASS' if learned['passed'] else 'FAIL'}"
         )
     if cuda:
         print(

@@ -19,7 +19,7 @@ import pytest
 from roboctl._lazy import exported_names
 
 #: What parsing may never import (the issue's list, and NumPy: the parser needs none of it).
-HEAVY = ("pinocchio", "mujoco", "scipy", "matplotlib", "torch", "ray", "numpy")
+HEAVY = ("pinocchio", "mujoco", "scipy", "matplotlib", "torch", "ray", "numpy", "numba")
 
 LAZY_PACKAGES = (
     "roboctl",

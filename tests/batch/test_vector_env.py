@@ -213,3 +213,32 @@ def test_make_vector_env_backends() -> None:
     single.close()
     with pytest.raises(TypeError, match="CPU_BATCH"):
         registration.make_vector_env(env_id, 2, backend="cpu")  # type: ignore[arg-type]
+
+
+def test_the_stacked_references_equal_each_trajectorys_own_samples_bit_for_bit() -> None:
+    from roboctl.batch.vector_env import _SinusoidRows
+    from roboctl.trajectories.setpoint import Setpoint
+    from roboctl.trajectories.sinusoid import SinusoidTrajectory
+
+    rng = np.random.default_rng(3)
+    n = 7
+    trajectories = [
+        SinusoidTrajectory(
+            rng.uniform(-1, 1, n),
+            rng.uniform(0, 0.3, n),
+            rng.uniform(0, 2, n),
+            rng.uniform(-3, 3, n),
+        )
+        for _ in range(4)
+    ] + [Setpoint(rng.uniform(-1, 1, n))]
+    rows = _SinusoidRows(len(trajectories), Setpoint(np.zeros(n)))
+    for i, trajectory in enumerate(trajectories):
+        rows.set(i, trajectory)
+    ticks = rng.integers(0, 5000, len(trajectories))
+    batch = rows.sample(ticks / 1000.0)
+    for i, (trajectory, tick) in enumerate(zip(trajectories, ticks.tolist(), strict=True)):
+        single = trajectory.sample(tick / 1000.0)
+        # The same element-wise operations on the same floats: equal, not merely close.
+        np.testing.assert_array_equal(batch.q[i], single.q)
+        np.testing.assert_array_equal(batch.v[i], single.v)
+        np.testing.assert_array_equal(batch.a[i], single.a)

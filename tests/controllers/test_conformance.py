@@ -52,13 +52,18 @@ def check_controller(
             )
         states.append((state, reference))
 
-    def run() -> list[np.ndarray]:
+    def run() -> tuple[list[np.ndarray], list[np.ndarray]]:
         controller.reset(states[0][0])
-        return [controller.compute(s, r).tau.copy() for s, r in states]
+        handed_out = [controller.compute(s, r).tau for s, r in states]
+        return [tau.copy() for tau in handed_out], handed_out
 
-    first = run()
+    first, handed_out = run()
+    # The engine's log keeps the torque arrays a law hands out (it copies nothing per tick):
+    # a law must never write into one it has returned.
+    for tau_now, tau_then in zip(handed_out, first, strict=True):
+        np.testing.assert_array_equal(tau_now, tau_then)
     controller.reset(states[0][0])  # reset twice: idempotent
-    second = run()
+    second, _ = run()
     for tau_a, tau_b in zip(first, second, strict=True):
         assert tau_a.shape == (model.dof,)
         assert np.isfinite(tau_a).all()

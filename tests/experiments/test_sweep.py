@@ -444,7 +444,8 @@ def test_resume_refuses_results_of_another_base_scenario(tmp_path):
 
 def test_command_rejects_unknown_backend_and_misplaced_address(tmp_path):
     path = write(tmp_path, BASE)
-    with pytest.raises(ScenarioError, match=r"unknown backend 'slurm' \(known: local, ray\)"):
+    known = r"unknown backend 'slurm' \(known: local, ray, batch\)"
+    with pytest.raises(ScenarioError, match=known):
         sweep_command(path, backend="slurm", out_dir=tmp_path / "a")
     with pytest.raises(ValueError, match="needs the ray backend"):
         sweep_command(path, backend="local", address="auto", out_dir=tmp_path / "b")

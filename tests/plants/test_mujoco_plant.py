@@ -180,3 +180,44 @@ def test_plant_side_model_error_matches_the_perturbed_model(robot, rng):
         assert np.abs(plant.bias_forces() - h).max() < 1e-8 * np.abs(h).max()
     # And the nominal controller model is now wrong by the payload's weight.
     assert np.abs(model.gravity(model.home) - truth.gravity(model.home)).max() > 1.0
+
+
+@pytest.mark.parametrize("friction", [None, PANDA_FRICTION], ids=["direct", "explicit friction"])
+def test_a_non_finite_torque_never_reaches_mujoco(friction):
+    # Both paths into MuJoCo (straight into qfrc_applied, and the per-substep one of an
+    # explicit friction law) check every entry before anything is written.
+    description = robot_description("panda")
+    plant = MujocoPlant(description, friction=friction)
+    home = description.build_model().home
+    plant.reset(home)
+    plant.step(np.full(7, 0.5))
+    applied_before = plant._data.qfrc_applied.copy()
+    for bad in (np.inf, -np.inf, np.nan):
+        tau = np.zeros(7)
+        tau[2] = bad
+        with pytest.raises(NonFiniteValue, match=r"indices \[2\]"):
+            plant.step(tau)
+        np.testing.assert_array_equal(plant._data.qfrc_applied, applied_before)
+    assert plant.time == pytest.approx(1e-3)
+
+
+def test_huge_finite_torques_are_clipped_exactly_to_the_limits():
+    # A finite command, however large, is clipped (not refused): the reading reports exactly
+    # np.clip of it, which is what MuJoCo was given.
+    description = robot_description("panda")
+    plant = MujocoPlant(description)
+    plant.reset(description.build_model().home)
+    tau = np.array([1e300, -1e300, 3.0, -2.5, 1e5, -1e5, 0.25])
+    reading = plant.step(tau)
+    limit = description.limits.torque_max
+    np.testing.assert_array_equal(reading.tau_applied, np.clip(tau, -limit, limit))
+    assert reading.tau_applied is not plant._data.qfrc_applied  # the reading's own copy
+
+
+def test_a_runaway_velocity_is_divergence():
+    # 2000 rad/s on one joint is past MAX_PLAUSIBLE_SPEED (1000 rad/s) but far below MuJoCo's
+    # own bad-velocity threshold (1e10): the plant's check, not MuJoCo's, must catch it.
+    plant = MujocoPlant(robot_description("planar2"), apply_torque_limits=False)
+    plant.reset(np.zeros(2), np.array([2000.0, 0.0]))
+    with pytest.raises(SimulationDiverged, match="runaway velocity"):
+        plant.step(np.zeros(2))

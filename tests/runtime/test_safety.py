@@ -557,3 +557,28 @@ def test_a_gain_that_pins_the_torque_at_its_limit_is_reported(caplog):
     assert warning in caplog.text
     calm = build_setup(Scenario.from_dict({"robot": "panda", "duration": 1.0}), safety=False)
     assert saturation_warning(calm.run().log, calm.model, calm.name) is None
+
+
+@pytest.mark.parametrize("rate_limited", [True, False])
+def test_the_compiled_limit_is_the_numpy_saturation_and_rate_limit_to_the_bit(rate_limited):
+    # The kernel must give exactly the NumPy expression it replaced, binding or not, with an
+    # infinite rate bound on some joints (the rate limit then leaves those to saturation).
+    from roboctl.runtime.safety import _limit_into
+
+    rng = np.random.default_rng(7)
+    n = 7
+    tau_max = rng.uniform(10.0, 90.0, n)
+    delta = rng.uniform(0.1, 2.0, n)
+    delta[[1, 4]] = np.inf
+    for _ in range(200):
+        tau = rng.normal(0.0, 60.0, n)
+        last = rng.normal(0.0, 40.0, n)
+        if rate_limited:
+            lower = np.maximum(last - delta, -tau_max)
+            upper = np.minimum(last + delta, tau_max)
+        else:
+            lower, upper = -tau_max, tau_max
+        expected = np.minimum(np.maximum(tau, lower), upper)
+        out = np.empty(n)
+        _limit_into(tau, last, delta, tau_max, rate_limited, out)
+        np.testing.assert_array_equal(out, expected)

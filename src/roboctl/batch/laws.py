@@ -16,6 +16,12 @@ arrays. The dynamics terms come from one of two sources, the user's choice:
 
 Both loop over worlds in Python around one C call each; the law arithmetic is one NumPy call
 for all worlds.
+
+:func:`batched_law` maps a single-robot law to its batched form where one exists whose rows
+equal it bit for bit on :class:`ModelDynamics` of its own model — PD + gravity, computed
+torque, sliding mode (:class:`BatchedSlidingMode`) and H∞ (:class:`BatchedHInfinity`, whose
+state-space update stays one matrix–vector product per world: a stacked product would sum in
+another order) — which is what lets a batched sweep give the process pool's records exactly.
 """
 
 from __future__ import annotations
@@ -27,13 +33,16 @@ import numpy as np
 from numpy.typing import NDArray
 
 from roboctl.batch.plant import BatchedMujocoPlant
+from roboctl.controllers.controller import Controller
 from roboctl.controllers.gains import PDGains
 from roboctl.controllers.joint.computed_torque import ComputedTorqueController
+from roboctl.controllers.joint.hinf import HInfinityController
 from roboctl.controllers.joint.joint_impedance import (
     JointImpedanceFeedforward,
     JointImpedanceGains,
 )
 from roboctl.controllers.joint.pd_gravity import FrictionVelocity, PDGravityController
+from roboctl.controllers.joint.sliding_mode import SlidingModeController, SwitchingFunction
 from roboctl.errors import DimensionMismatch
 from roboctl.models.friction import JointFriction
 from roboctl.models.robot_model import RobotModel
@@ -44,12 +53,13 @@ if TYPE_CHECKING:
 
 
 class BatchJointReference(NamedTuple):
-    """Joint references of every world, one row each.
+    """Joint references of every world, one row each (or one ``(n,)`` row shared by every
+    world: the laws broadcast it).
 
     Attributes:
-        q: Positions [rad], (N, n).
-        v: Velocities [rad/s], (N, n).
-        a: Accelerations [rad/s²], (N, n).
+        q: Positions [rad], (N, n) or (n,).
+        v: Velocities [rad/s], (N, n) or (n,).
+        a: Accelerations [rad/s²], (N, n) or (n,).
     """
 
     q: FloatArray
@@ -238,6 +248,9 @@ class _BatchedPDLaw:
         self.friction = friction
         self._friction_on_reference = friction_velocity is FrictionVelocity.REFERENCE
 
+    def reset(self) -> None:
+        """Nothing to clear: the law has no memory."""
+
     def _with_friction(self, tau: FloatArray, v: FloatArray, ref: BatchJointReference) -> None:
         """Add the friction compensation [N·m] to ``tau`` in place."""
         if self.friction is not None:
@@ -257,9 +270,10 @@ class BatchedPDGravity(_BatchedPDLaw):
 
     def compute(self, q: FloatArray, v: FloatArray, ref: BatchJointReference) -> FloatArray:
         """Joint torques [N·m] of every world, (N, n)."""
-        tau = self._kp * (ref.q - q)
+        # The single law's order of sums (g first), so each row is its torque bit for bit.
+        tau = self.dynamics.gravity(q)
+        tau += self._kp * (ref.q - q)
         tau += self._kd * (ref.v - v)
-        tau += self.dynamics.gravity(q)
         self._with_friction(tau, v, ref)
         return tau
 
@@ -315,6 +329,9 @@ class BatchedJointImpedance:
         self._D = _stacked("damping", [g.damping for g in each], N, n)
         self._pd_plus = feedforward is JointImpedanceFeedforward.PD_PLUS
 
+    def reset(self) -> None:
+        """Nothing to clear: the law has no memory."""
+
     def compute(self, q: FloatArray, v: FloatArray, ref: BatchJointReference) -> FloatArray:
         """Joint torques [N·m] of every world, (N, n)."""
         tau = self._K * (ref.q - q)
@@ -324,6 +341,122 @@ class BatchedJointImpedance:
         else:
             tau += self.dynamics.gravity(q)
         return tau
+
+
+class BatchedSlidingMode:
+    """:class:`~roboctl.controllers.joint.sliding_mode.SlidingModeController` for N robots:
+    ``τ = ID(q, q̇, q̈_ref + λ ė) + K switch(s)``, ``s = ė + λ e``, row by row, with the
+    single law's order of operations (each row is its torque bit for bit on
+    :class:`ModelDynamics`).
+
+    Args:
+        dynamics: Where the inverse dynamics come from.
+        controller: The single-robot law whose gains and switching function every world uses.
+    """
+
+    def __init__(self, dynamics: BatchDynamics, controller: SlidingModeController) -> None:
+        if controller.dof != dynamics.dof:
+            raise DimensionMismatch("controller", (dynamics.dof,), (controller.dof,))
+        self.dynamics = dynamics
+        gains = controller.gains
+        self._lambda = gains.bandwidth
+        self._K = gains.switching_gain
+        self._inverse_layer = 1.0 / gains.boundary_layer
+        self._saturate = controller.switching is SwitchingFunction.SATURATION
+
+    def reset(self) -> None:
+        """Nothing to clear: the law has no memory."""
+
+    def compute(self, q: FloatArray, v: FloatArray, ref: BatchJointReference) -> FloatArray:
+        """Joint torques [N·m] of every world, (N, n)."""
+        de = ref.v - v
+        lambda_de = self._lambda * de
+        s = self._lambda * (ref.q - q)
+        s += de
+        lambda_de += ref.a
+        tau = self.dynamics.inverse_dynamics(q, v, lambda_de)
+        if self._saturate:
+            s *= self._inverse_layer
+            tau += self._K * np.minimum(np.maximum(s, -1.0), 1.0)
+        else:
+            tau += self._K * np.sign(s)
+        return tau
+
+
+class BatchedHInfinity:
+    """:class:`~roboctl.controllers.joint.hinf.HInfinityController` for N robots:
+    ``τ = ID(q, q̇, q̈_ref + u)`` with each world's own H∞ states.
+
+    The state-space update ``[x⁺; u] = S [x; e; ė]`` is one matrix–vector product per world
+    with the single law's matrix ``S`` (a stacked matrix–matrix product would sum in another
+    order and differ by ulps); the rest is vectorised.
+
+    Args:
+        dynamics: Where the inverse dynamics come from.
+        controller: The single-robot law whose discretised H∞ loop every world runs.
+    """
+
+    def __init__(self, dynamics: BatchDynamics, controller: HInfinityController) -> None:
+        if controller.dof != dynamics.dof:
+            raise DimensionMismatch("controller", (dynamics.dof,), (controller.dof,))
+        self.dynamics = dynamics
+        self._step: FloatArray = controller.step_matrix  # the law's own matrix, not a copy
+        dof = dynamics.dof
+        self._n_x = dof * controller.controller_order
+        self._stacked = np.zeros((dynamics.num_worlds, self._n_x + 2 * dof))  # [x; e; ė]
+
+    def reset(self) -> None:
+        """Clear every world's H∞ states."""
+        self._stacked[:] = 0.0
+
+    def compute(self, q: FloatArray, v: FloatArray, ref: BatchJointReference) -> FloatArray:
+        """Joint torques [N·m] of every world, (N, n); advances the H∞ states one period."""
+        n_x, dof, stacked, step = self._n_x, self.dynamics.dof, self._stacked, self._step
+        np.subtract(ref.q, q, out=stacked[:, n_x : n_x + dof])
+        np.subtract(ref.v, v, out=stacked[:, n_x + dof :])
+        u = np.empty_like(q)
+        for i in range(stacked.shape[0]):
+            result = step @ stacked[i]
+            stacked[i, :n_x] = result[:n_x]
+            u[i] = result[n_x:]
+        return self.dynamics.inverse_dynamics(q, v, ref.a + u)
+
+
+class BatchedLaw(Protocol):
+    """A joint law for N robots: ``reset`` before a run, ``compute`` once per tick."""
+
+    def reset(self) -> None:
+        """Clear the law's memory (every world)."""
+        ...
+
+    def compute(self, q: FloatArray, v: FloatArray, ref: BatchJointReference) -> FloatArray:
+        """Joint torques [N·m] of every world, (N, n)."""
+        ...
+
+
+def batched_law(controller: Controller, dynamics: BatchDynamics) -> BatchedLaw | None:
+    """The batched form of a single-robot law whose rows equal it bit for bit on
+    :class:`ModelDynamics` of its model (PD + gravity, computed torque, sliding mode, H∞);
+    ``None`` for a law without one (the caller runs it robot by robot)."""
+    if type(controller) is PDGravityController:
+        return BatchedPDGravity(
+            dynamics,
+            controller.gains,
+            friction=controller.friction,
+            friction_velocity=controller.friction_velocity,
+        )
+    if type(controller) is ComputedTorqueController:
+        return BatchedComputedTorque(
+            dynamics,
+            controller.gains,
+            friction=controller.friction,
+            friction_velocity=controller.friction_velocity,
+        )
+    if type(controller) is SlidingModeController:
+        return BatchedSlidingMode(dynamics, controller)
+    if type(controller) is HInfinityController:
+        return BatchedHInfinity(dynamics, controller)
+    return None
 
 
 BatchActor = Callable[[NDArray[np.float32]], FloatArray]
@@ -409,6 +542,9 @@ class BatchedPolicyLaw:
     ) -> None:
         self.actor = actor
         self.action_map = BatchedActionMap(interface, dynamics)
+
+    def reset(self) -> None:
+        """Nothing to clear: the actor is a function of the observation."""
 
     def compute(self, q: FloatArray, v: FloatArray, ref: BatchJointReference) -> FloatArray:
         """Joint torques [N·m] of every world, (N, n)."""

@@ -167,7 +167,8 @@ class BatchedMujocoPlant:
     a friction law other than viscous–Coulomb needs one call per plant step, with the law
     evaluated in NumPy for all worlds sharing it. Noisy sensors draw from each world's own
     generator (one small NumPy call per noisy world and tick), which is what keeps every world
-    equal to its single plant.
+    equal to its single plant; encoders that only quantise are rounded for all such worlds in
+    one call (the same elementwise arithmetic).
 
     Args:
         description: The robot.
@@ -371,7 +372,20 @@ class BatchedMujocoPlant:
         self._delays = np.array([w.delay_ticks for w in worlds])
         self._delayed = bool(self._delays.any())
         self._zero_start = np.array([w.delay_start is DelayStart.ZERO_TORQUE for w in worlds])
-        self._noisy = [i for i, w in enumerate(worlds) if not w.sensors.is_ideal]
+        # Worlds whose sensors draw noise read one by one from their own generator; worlds
+        # that only quantise are rounded together (the same elementwise arithmetic).
+        self._noisy = [
+            i
+            for i, w in enumerate(worlds)
+            if w.sensors.position_noise_std > 0 or w.sensors.velocity_noise_std > 0
+        ]
+        quantised = [
+            i
+            for i, w in enumerate(worlds)
+            if i not in self._noisy and w.sensors.encoder_resolution > 0
+        ]
+        self._quantised = np.array(quantised, dtype=np.int64)
+        self._quantum = np.array([[worlds[i].sensors.encoder_resolution] for i in quantised])
 
     # ---------------------------------------------------- dynamics terms for batched laws
 
@@ -445,6 +459,14 @@ class BatchedMujocoPlant:
         q_true, v_true = self._state[:, self._q_slice], self._state[:, self._v_slice]
         self._q_measured[rows] = q_true[rows]
         self._v_measured[rows] = v_true[rows]
+        if self._quantised.size:
+            # JointSensors.measure's rounding, for every quantising world at once (a partial
+            # reset re-reads only its own worlds).
+            quantum, worlds = self._quantum, self._quantised
+            if rows is not self._rows:
+                keep = np.isin(worlds, rows)
+                quantum, worlds = quantum[keep], worlds[keep]
+            self._q_measured[worlds] = np.round(q_true[worlds] / quantum) * quantum
         if self._noisy:
             update = np.zeros(self._num_worlds, dtype=bool)
             update[rows] = True

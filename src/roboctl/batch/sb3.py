@@ -3,9 +3,10 @@ stable-baselines3 ``VecEnv`` (the ``rl`` extra), so SB3's PPO and SAC train on t
 
 SB3 resets an ended copy within the same step (its observation is then the next episode's
 first, the last one goes to ``info["terminal_observation"]``); Gymnasium's vector API resets
-at the next step. The adapter converts by resetting the ended copies right away (a partial
-``reset_mask`` reset), which draws from each copy's generator in the same order as SB3's
-``DummyVecEnv`` over single environments, so both give the same transitions.
+at the next step. The adapter converts by resetting the ended copies right away
+(:meth:`~roboctl.batch.vector_env.BatchedManipulatorEnv.step_and_reset`), which draws from
+each copy's generator in the same order as SB3's ``DummyVecEnv`` over single environments, so
+both give the same transitions.
 """
 
 from __future__ import annotations
@@ -50,20 +51,19 @@ class BatchedVecEnv(VecEnv):
         """One step of every copy, ended copies reset at once (SB3's convention)."""
         if self._actions is None:
             raise RuntimeError("call step_async(actions) before step_wait()")
-        observations, rewards, terminated, truncated, info = self.env.step(self._actions)
+        step = self.env.step_and_reset(self._actions)
         self._actions = None
+        terminated, truncated = step.terminated, step.truncated
         dones = terminated | truncated
-        infos = _split(info, self.num_envs)
+        infos = _split(step.infos, self.num_envs)
         for i in range(self.num_envs):
             infos[i]["TimeLimit.truncated"] = bool(truncated[i] and not terminated[i])
         if dones.any():
+            reset_infos = _split(step.reset_infos, self.num_envs)
             for i in np.flatnonzero(dones).tolist():
-                infos[i]["terminal_observation"] = observations[i].copy()
-            fresh, reset_info = self.env.reset(options={"reset_mask": dones})
-            observations[dones] = fresh[dones]
-            reset_infos = _split(reset_info, self.num_envs)
-            for i in np.flatnonzero(dones).tolist():
+                infos[i]["terminal_observation"] = step.final_observations[i].copy()
                 self.reset_infos[i] = reset_infos[i]
+        observations, rewards = step.observations, step.rewards
         return observations, rewards.astype(np.float32), dones, infos
 
     def close(self) -> None:

@@ -4,7 +4,7 @@ a :class:`~roboctl.batch.plant.BatchedMujocoPlant`."""
 from __future__ import annotations
 
 from collections.abc import Sequence
-from typing import Any
+from typing import TYPE_CHECKING, Any, NamedTuple
 
 import gymnasium as gym
 import numpy as np
@@ -31,8 +31,37 @@ from roboctl.trajectories.setpoint import Setpoint
 from roboctl.trajectories.sinusoid import SinusoidTrajectory
 from roboctl.types import FloatArray
 
+if TYPE_CHECKING:
+    from roboctl.batch.warp_plant import BatchedWarpPlant
+
 Observations = NDArray[np.float32]
 Actions = NDArray[np.float32]
+
+
+class ResetStep(NamedTuple):
+    """One step of every copy with the ended copies reset within it (the convention of
+    stable-baselines3, Isaac Lab and skrl), from :meth:`BatchedManipulatorEnv.step_and_reset`.
+
+    Attributes:
+        observations: (N, obs) [-]: the next observation; an ended copy's is its next
+            episode's first.
+        rewards: (N,) [-].
+        terminated: (N,) flags: the episode failed (diverged, off the reference, limits).
+        truncated: (N,) flags: the episode reached its duration without failing.
+        final_observations: (N, obs) [-]: each copy's observation after the step, before any
+            reset (equal to ``observations`` where no episode ended).
+        infos: ``tracking_error_rad`` (N,) [rad] and ``tau`` (N, n) [N·m] of the step.
+        reset_infos: The reset's infos (the first tracking error of the new episodes), in
+            the same vector layout; empty when no episode ended.
+    """
+
+    observations: Observations
+    rewards: FloatArray
+    terminated: NDArray[np.bool_]
+    truncated: NDArray[np.bool_]
+    final_observations: Observations
+    infos: dict[str, Any]
+    reset_infos: dict[str, Any]
 
 
 def world_perturbation(parameters: PlantParameters, dof: int) -> WorldPerturbation:
@@ -66,11 +95,23 @@ class BatchedManipulatorEnv(gym.vector.VectorEnv[Observations, Actions, NDArray[
     on the controller's nominal model (:class:`~roboctl.batch.laws.ModelDynamics`, one
     Pinocchio call per world); everything else is one NumPy call for all copies.
 
+    With ``warp_device`` the plant is a :class:`~roboctl.batch.warp_plant.BatchedWarpPlant`
+    (MuJoCo Warp, float32, the ``gpu`` extra) on that device instead: the physics state stays
+    there and the task (references, observation, reward, resets) runs here in NumPy, the same
+    code on either plant; each step moves the torques (N, n) to the device and the readings
+    back.
+
     Args:
         num_envs: Number of copies ``N`` ≥ 1.
         config: The environment; default: planar2 tracking with whole torques.
-        nthread: Threads of the rollout pool (default: every core).
+        nthread: Threads of the rollout pool (default: every core); CPU batch only.
         render_mode: Must be ``None`` (no rendering).
+        warp_device: Warp device of a MuJoCo Warp plant (``"cuda"``, ``"cuda:1"``, or
+            ``"cpu"``: Warp's CPU device, slow, for tests); ``None``: the CPU batch.
+
+    Raises:
+        DeviceUnavailable: If ``warp_device`` names a CUDA device and none is present.
+        ValueError: For a Warp plant with ``config.randomization`` (not supported there).
     """
 
     metadata: dict[str, Any] = {  # noqa: RUF012 (Gymnasium's attribute)
@@ -85,6 +126,7 @@ class BatchedManipulatorEnv(gym.vector.VectorEnv[Observations, Actions, NDArray[
         *,
         nthread: int | None = None,
         render_mode: str | None = None,
+        warp_device: str | None = None,
     ) -> None:
         if render_mode is not None:
             raise ValueError(
@@ -107,13 +149,34 @@ class BatchedManipulatorEnv(gym.vector.VectorEnv[Observations, Actions, NDArray[
         self.plant_parameters = [config.plant] * N
         randomization = config.randomization
         capacity = 0 if randomization is None else randomization.delay_ticks[1]
-        self.plant = BatchedMujocoPlant(
-            robot_description(config.robot),
-            [world_perturbation(config.plant, n)] * N,
-            timestep=config.plant_timestep,
-            nthread=nthread,
-            delay_capacity=capacity,
-        )
+        worlds = [world_perturbation(config.plant, n)] * N
+        self.plant: BatchedMujocoPlant | BatchedWarpPlant
+        if warp_device is None:
+            self.plant = BatchedMujocoPlant(
+                robot_description(config.robot),
+                worlds,
+                timestep=config.plant_timestep,
+                nthread=nthread,
+                delay_capacity=capacity,
+            )
+        else:
+            if randomization is not None:
+                # A draw changes fields the Warp batch fixes at construction, and adds noise.
+                raise ValueError(
+                    "the MuJoCo Warp batch cannot randomise plants per episode (its sensors are "
+                    "ideal and its per-world model fields fixed when built); drop "
+                    "config.randomization or use the CPU batch (warp_device=None)"
+                )
+            # Imported here: MuJoCo Warp is the optional gpu extra.
+            from roboctl.batch.warp_plant import BatchedWarpPlant
+
+            self.plant = BatchedWarpPlant(
+                robot_description(config.robot),
+                worlds,
+                timestep=config.plant_timestep,
+                device=warp_device,
+                delay_capacity=capacity,
+            )
         self._law = BatchedActionMap(self.interface, ModelDynamics(model, N))
         limits = model.limits
         self._q_min, self._q_max, self._v_max = (
@@ -128,7 +191,9 @@ class BatchedManipulatorEnv(gym.vector.VectorEnv[Observations, Actions, NDArray[
         self._worst_cost_rate = n * (config.max_error / config.error_scale) ** 2
         self._worst_cost_rate += config.torque_weight * n
         self._rngs: list[np.random.Generator | None] = [None] * N
-        self._trajectories: list[Setpoint | SinusoidTrajectory] = []
+        # Every copy's reference as one sinusoid row (a setpoint has zero gain): one
+        # vectorised evaluation per step instead of a Python loop over the copies.
+        self._reference_rows = _SinusoidRows(N, Setpoint(model.home))
         self._ticks = np.zeros(N, dtype=np.int64)
         self._q = np.zeros((N, n))
         self._v = np.zeros((N, n))
@@ -233,6 +298,23 @@ class BatchedManipulatorEnv(gym.vector.VectorEnv[Observations, Actions, NDArray[
         self._autoreset = terminated | truncated
         return observations.copy(), rewards, terminated, truncated, infos
 
+    def step_and_reset(self, actions: Actions) -> ResetStep:
+        """:meth:`step` with the copies whose episode ends in it reset at once (a partial
+        ``reset_mask`` reset, drawing from each copy's generator in the order a
+        ``DummyVecEnv`` of single environments does), rather than at the next step.
+
+        Args:
+            actions: (N, n) [-], normalised, clipped to [-1, 1].
+        """
+        observations, rewards, terminated, truncated, infos = self.step(actions)
+        final = observations.copy()
+        ended = terminated | truncated
+        reset_infos: dict[str, Any] = {}
+        if ended.any():
+            fresh, reset_infos = self.reset(options={"reset_mask": ended})
+            observations[ended] = fresh[ended]
+        return ResetStep(observations, rewards, terminated, truncated, final, infos, reset_infos)
+
     def close_extras(self) -> None:  # Gymnasium calls it with close()'s (no) options
         """Stop the plant's thread pool (``close()`` calls it)."""
         self.plant.close()
@@ -243,8 +325,6 @@ class BatchedManipulatorEnv(gym.vector.VectorEnv[Observations, Actions, NDArray[
         """Reset copies ``rows`` the way ``ManipulatorEnv.reset`` does, each from its own
         generator: a plant draw when randomising, then the episode."""
         config, model = self.config, self.model
-        if not self._trajectories:
-            self._trajectories = [Setpoint(model.home)] * self.num_envs
         q0 = np.empty((rows.size, model.dof))
         v0 = np.empty((rows.size, model.dof))
         for j, i in enumerate(rows.tolist()):
@@ -254,7 +334,7 @@ class BatchedManipulatorEnv(gym.vector.VectorEnv[Observations, Actions, NDArray[
                 self.plant_parameters[i] = config.randomization.sample(rng)
                 self.plant.set_world(i, world_perturbation(self.plant_parameters[i], model.dof))
             episode = Episode.sample(config, model, rng)
-            self._trajectories[i] = episode.trajectory
+            self._reference_rows.set(i, episode.trajectory)
             q0[j], v0[j] = episode.q0, episode.v0
         reading = self.plant.reset(q0, v0, worlds=rows)
         self._ticks[rows] = 0
@@ -269,15 +349,42 @@ class BatchedManipulatorEnv(gym.vector.VectorEnv[Observations, Actions, NDArray[
 
     def _references(self, ticks: NDArray[np.int64]) -> BatchJointReference:
         """Every copy's reference at its own time ``tick / rate`` (the engine's clock)."""
-        samples = [
-            trajectory.sample(tick / self._rate)
-            for trajectory, tick in zip(self._trajectories, ticks.tolist(), strict=True)
-        ]
-        return BatchJointReference(
-            q=np.array([s.q for s in samples]),
-            v=np.array([s.v for s in samples]),
-            a=np.array([s.a for s in samples]),
+        return self._reference_rows.sample(ticks / self._rate)
+
+
+class _SinusoidRows:
+    """The references of ``num_envs`` copies, each a :class:`SinusoidTrajectory` or a
+    :class:`Setpoint` (offset ``[q; 0; 0]``, zero gain), as stacked coefficient rows.
+
+    :meth:`sample` is each row's ``SinusoidTrajectory.sample`` arithmetic, element by element
+    (so it equals the single trajectories' samples bit for bit), for every copy at once.
+    """
+
+    def __init__(self, num_envs: int, initial: Setpoint | SinusoidTrajectory) -> None:
+        width = 3 * initial.dof
+        self._n = initial.dof
+        self._offset, self._gain, self._rate, self._shift = (
+            np.zeros((num_envs, width)) for _ in range(4)
         )
+        for row in range(num_envs):
+            self.set(row, initial)
+
+    def set(self, row: int, trajectory: Setpoint | SinusoidTrajectory) -> None:
+        """Copy ``row`` follows ``trajectory`` from now on."""
+        if isinstance(trajectory, SinusoidTrajectory):
+            offset, gain, rate, shift = trajectory.coefficients()
+            self._offset[row], self._gain[row] = offset, gain
+            self._rate[row], self._shift[row] = rate, shift
+        else:
+            self._offset[row] = 0.0
+            self._offset[row, : self._n] = trajectory.q
+            self._gain[row] = self._rate[row] = self._shift[row] = 0.0
+
+    def sample(self, t: NDArray[np.float64]) -> BatchJointReference:
+        """Every copy's reference at its own time ``t[i]`` [s]."""
+        r = self._offset + self._gain * np.sin(self._rate * t[:, None] + self._shift)
+        n = self._n
+        return BatchJointReference(q=r[:, :n], v=r[:, n : 2 * n], a=r[:, 2 * n :])
 
 
 def _infos(error: FloatArray, tau: FloatArray) -> dict[str, Any]:

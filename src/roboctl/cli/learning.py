@@ -20,6 +20,6 @@ def train(args: argparse.Namespace, console: Console) -> None:
     result = learning.train(
         learning.Algorithm(args.algo), args.env, args.steps, args.out, args.seed,
         config=config, progress_bar=True, n_envs=args.envs,
-        backend=learning.EnvBackend(args.backend),
+        backend=learning.EnvBackend(args.backend), device=args.device,
     )  # fmt: skip
     console.print(f"policy: {escape(str(result.policy_path))} ({result.wall_time_s:.1f} s)")

@@ -101,8 +101,16 @@ def build_parser() -> argparse.ArgumentParser:
         "sweep", help="run a parameter sweep (grid, Monte-Carlo draws, seeds), resumable"
     )
     sweeping.add_argument("sweep_file", metavar="SWEEP.toml")
-    sweeping.add_argument("--backend", choices=["local", "ray"], default="local")
-    sweeping.add_argument("--workers", type=int, help="parallel runs (default: all CPUs)")
+    sweeping.add_argument(
+        "--backend",
+        choices=["local", "ray", "batch"],
+        default="local",
+        help="local: a process pool; ray: a Ray cluster; batch: batchable points of one law "
+        "and robot as one batched MuJoCo simulation (the rest as local runs)",
+    )
+    sweeping.add_argument(
+        "--workers", type=int, help="parallel runs (default: all CPUs; not with batch)"
+    )
     sweeping.add_argument("--address", help="address of a running Ray cluster (ray backend)")
     sweeping.add_argument("--out", required=True, metavar="DIR", help="results folder")
     sweeping.add_argument(
@@ -198,9 +206,15 @@ def build_parser() -> argparse.ArgumentParser:
                           help="environment copies stepped together (default 1)")  # fmt: skip
     # Plain strings: the EnvBackend enum lives in roboctl.learning, too heavy for the parser.
     training.add_argument(
-        "--backend", choices=["single", "cpu"], default="single",
+        "--backend", choices=["single", "cpu", "gpu"], default="single",
         help="single: one environment per copy (rigid-body physics); cpu: all copies in one "
-        "batched MuJoCo plant on MuJoCo's thread pool",
+        "batched MuJoCo plant on MuJoCo's thread pool; gpu: all copies on MuJoCo Warp on a "
+        "CUDA device, PPO by skrl (needs the rl and gpu extras)",
+    )  # fmt: skip
+    training.add_argument(
+        "--device", metavar="DEVICE",
+        help="Warp device of --backend gpu: cuda (default), cuda:N, or cpu (the same code on "
+        "Warp's CPU device: slow, for checks)",
     )  # fmt: skip
 
     demo = commands.add_parser(

@@ -1,8 +1,12 @@
-"""Where a sweep's runs execute: a local process pool (default) or a Ray cluster.
+"""Where a sweep's runs execute: a local process pool (default), a Ray cluster, or batched
+simulations in this process.
 
-Both backends run the same function, :func:`execute_point`, on the same validated scenarios,
-and runs are deterministic given their scenario, so a sweep gives the same metrics on either
-(the wall-clock ones aside). Only the parent process writes results; workers return them.
+The pool and Ray run the same function, :func:`execute_point`, on the same validated
+scenarios, and runs are deterministic given their scenario, so a sweep gives the same metrics
+on either (the wall-clock ones aside). The batch backend runs points that share a robot, a
+law and the structural settings as one batched simulation with the same records, and the
+rest through :func:`execute_point` (see :mod:`roboctl.experiments.sweep_batch`). Only the
+parent process writes results; workers return them.
 
 Ray is an optional extra (``pip install 'roboctl[distributed]'``) and is imported only when
 the Ray backend is used. Every node of a cluster needs roboctl installed in the Python that
@@ -51,10 +55,30 @@ class SweepBackend(enum.Enum):
             at ``address`` (e.g. ``ray://head:10001`` or ``auto``). If Ray is already
             initialised in this process, that session is used as it is. Workers default to
             the cluster's CPU count and bound the runs in flight.
+        BATCH: In this process, one batched simulation per group of points that differ only
+            in mass scale, payload, actuation delay and seed, every world stepped by one
+            ``mujoco.rollout`` call per tick; points it cannot batch exactly run one by one
+            through :func:`execute_point`, their records saying why
+            (:attr:`~roboctl.experiments.sweep_record.RunRecord.fallback`). Takes no
+            ``workers`` and no ``address``.
     """
 
     LOCAL = "local"
     RAY = "ray"
+    BATCH = "batch"
+
+    def check_request(self, *, workers: int | None, address: str | None) -> None:
+        """ValueError (one line) unless this backend can take ``workers`` and ``address``
+        (see :meth:`execute`); a sweep checks it before anything is written or run."""
+        if self is SweepBackend.BATCH and workers is not None:
+            raise ValueError(
+                f"workers={workers} means nothing to the batch backend (it runs batched "
+                "simulations in this process); drop workers or use the local backend"
+            )
+        if workers is not None and workers < 1:
+            raise ValueError(f"workers must be a positive integer, got {workers}")
+        if self is not SweepBackend.RAY and address is not None:
+            raise ValueError(f"address {address!r} needs the ray backend, not {self.value}")
 
     def execute(
         self, points: Sequence[SweepPoint], *, workers: int | None, address: str | None = None
@@ -69,14 +93,16 @@ class SweepBackend(enum.Enum):
             address: Ray cluster address (``RAY`` only; None starts or reuses a local one).
 
         Raises:
-            ValueError: For ``workers < 1`` or an address given to the local backend.
+            ValueError: For ``workers < 1``, an address given to the local or batch backend,
+                or workers given to the batch backend.
             ImportError: For the Ray backend without Ray installed.
         """
-        if workers is not None and workers < 1:
-            raise ValueError(f"workers must be a positive integer, got {workers}")
+        self.check_request(workers=workers, address=address)
+        if self is SweepBackend.BATCH:
+            from roboctl.experiments.sweep_batch import execute_batched  # MuJoCo's rollout
+
+            return execute_batched(points)
         if self is SweepBackend.LOCAL:
-            if address is not None:
-                raise ValueError(f"address {address!r} needs the ray backend, not local")
             return _execute_locally(points, workers or os.cpu_count() or 1)
         return _execute_on_ray(import_ray(), points, workers, address)
 

@@ -22,7 +22,10 @@ class RunRecord(NamedTuple):
         overrides: Dotted scenario path -> value of this run.
         metrics: The run's flat metrics (``run_scenario(...).metrics``); empty if it failed.
         error: The one-line error of a failed run (e.g. the simulation diverged), else None.
-        wall_s: Wall time of the run in its worker [s].
+        wall_s: Wall time of the run in its worker [s] (a batched run: its share of its
+            batch's).
+        fallback: Why the batch backend ran this point on its own (the process pool's way)
+            instead of in a batched simulation; ``None`` otherwise (and on other backends).
     """
 
     run_id: str
@@ -30,6 +33,7 @@ class RunRecord(NamedTuple):
     metrics: dict[str, Any]
     error: str | None = None
     wall_s: float = math.nan
+    fallback: str | None = None
 
     @property
     def failed(self) -> bool:
@@ -63,6 +67,7 @@ class RunRecord(NamedTuple):
                 metrics=data["metrics"],
                 error=data.get("error"),
                 wall_s=float(data.get("wall_s", math.nan)),
+                fallback=data.get("fallback"),
             )
         except (KeyError, TypeError) as e:
             raise ValueError(f"missing or bad field {e}") from e

@@ -63,6 +63,8 @@ class SweepResult(NamedTuple):
         results_path: The JSONL results file.
         ran: Runs executed by this call.
         reused: Runs read back from an earlier, interrupted call (``resume=True``).
+        fell_back: Runs of this call that the batch backend ran one by one instead of batched
+            (each record's ``fallback`` says why); 0 on the other backends.
     """
 
     records: tuple[RunRecord, ...]
@@ -70,6 +72,7 @@ class SweepResult(NamedTuple):
     results_path: Path
     ran: int
     reused: int
+    fell_back: int = 0
 
 
 def run_sweep(
@@ -99,7 +102,10 @@ def run_sweep(
     Raises:
         ScenarioError: For invalid points, an ``out_dir`` holding results without ``resume``,
             or results of a sweep with a different base scenario.
+        ValueError: For ``workers`` or ``address`` the backend cannot take
+            (:meth:`SweepBackend.check_request`), before anything is written.
     """
+    backend.check_request(workers=workers, address=address)
     out = prepare_output_folder(out_dir)
     with _only_sweep_in(out):
         return _run_claimed(sweep, out, backend, workers, resume, progress, address, console)
@@ -136,6 +142,7 @@ def _run_claimed(
         TimeRemainingColumn(),
     )
     failed = 0
+    fallbacks: dict[str, int] = {}
     with (
         store,
         Progress(*columns, console=console, disable=not progress) as bar,
@@ -144,6 +151,8 @@ def _run_claimed(
         for record in backend.execute(todo, workers=workers, address=address):
             store.append(record)
             finished[record.run_id] = record
+            if record.fallback is not None:
+                fallbacks[record.fallback] = fallbacks.get(record.fallback, 0) + 1
             if record.failed:
                 failed += 1
                 _log.warning("run %s %s failed: %s", record.run_id, record.overrides, record.error)
@@ -155,9 +164,16 @@ def _run_claimed(
         groups.setdefault(point.controller, []).append(record)
     summary = SweepSummary.from_groups(groups)
     _write_json(out / SUMMARY_FILE, summary.to_dict())
+    fell_back = sum(fallbacks.values())
+    if fell_back:
+        why = "; ".join(f"{count} × {reason}" for reason, count in fallbacks.items())
+        line = f"batch: {fell_back} of {len(todo)} runs ran one by one, not batched ({why})"
+        _log.info("%s", line)
     if progress:
         console.print(summary.table())
-    return SweepResult(records, summary, store.path, len(todo), reused)
+        if fell_back:
+            console.print(line, markup=False, highlight=False)
+    return SweepResult(records, summary, store.path, len(todo), reused, fell_back)
 
 
 def sweep_command(
@@ -170,13 +186,14 @@ def sweep_command(
     resume: bool = False,
     console: Console | None = None,
 ) -> SweepResult:
-    """``roboctl sweep SWEEP.toml --backend local|ray [--workers N] [--address A] --out DIR
-    [--resume]``: load, validate and run a sweep with a progress bar and a summary table.
+    """``roboctl sweep SWEEP.toml --backend local|ray|batch [--workers N] [--address A] --out
+    DIR [--resume]``: load, validate and run a sweep with a progress bar and a summary table.
 
     Raises:
         ScenarioError: For a bad sweep file, an unknown backend, a missing Ray install or an
             output folder that cannot be used (one line per problem).
-        ValueError: For ``workers < 1`` or ``address`` with the local backend.
+        ValueError: For ``workers < 1``, ``address`` with the local or batch backend, or
+            ``workers`` with the batch backend.
     """
     try:
         chosen = SweepBackend(backend)

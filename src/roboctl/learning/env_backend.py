@@ -14,3 +14,7 @@ class EnvBackend(enum.Enum):
     CPU_BATCH = "cpu"
     """Every copy in one batched MuJoCo plant stepped by MuJoCo's thread pool
     (:class:`~roboctl.batch.vector_env.BatchedManipulatorEnv`); physics: always MuJoCo."""
+    GPU = "gpu"
+    """Every copy in one MuJoCo Warp batch on a CUDA device, trained by skrl's PPO with the
+    tensors on the device (:mod:`roboctl.learning.gpu_training`, the ``gpu`` extra); physics:
+    MuJoCo Warp (float32)."""

@@ -80,6 +80,7 @@ def make_vector_env(
     *,
     config: EnvConfig | None = None,
     backend: EnvBackend = EnvBackend.SINGLE,
+    device: str | None = None,
 ) -> gym.vector.VectorEnv:
     """``num_envs`` copies of ``env_id``; seed them with ``reset(seed=s)`` (copy ``i`` gets
     ``s + i``).
@@ -91,12 +92,15 @@ def make_vector_env(
         backend: ``SINGLE``: single environments stepped in lock-step (``SyncVectorEnv``),
             on ``config.plant_kind``'s physics (rigid-body by default); ``CPU_BATCH``: one
             :class:`~roboctl.batch.vector_env.BatchedManipulatorEnv` (MuJoCo physics, its
-            thread pool).
+            thread pool); ``GPU``: the same on MuJoCo Warp (``device``, the gpu extra).
+        device: The ``GPU`` backend's Warp device: ``None`` for the default CUDA device, or
+            ``"cpu"`` (Warp's CPU device, for tests); other backends take ``None`` only.
 
     Raises:
         UnknownName: For an id that is not registered.
         ValueError: For ``num_envs`` < 1.
         TypeError: For a backend that is not an :class:`EnvBackend` member.
+        DeviceUnavailable: For the ``GPU`` backend on a CUDA device that is not present.
     """
     if num_envs < 1:
         raise ValueError(f"num_envs must be at least 1, got {num_envs}")
@@ -106,8 +110,12 @@ def make_vector_env(
             f"backend must be an EnvBackend member, got {backend!r}; "
             f"choose one of {', '.join(m.name for m in EnvBackend)}"
         )
-    if backend is EnvBackend.CPU_BATCH:
+    if device is not None and backend is not EnvBackend.GPU:
+        raise ValueError(f"device={device!r} is the GPU backend's option; leave it out")
+    if backend is not EnvBackend.SINGLE:
         from roboctl.batch.vector_env import BatchedManipulatorEnv
 
-        return BatchedManipulatorEnv(num_envs, config if config is not None else default)
+        warp_device = (device or "cuda") if backend is EnvBackend.GPU else None
+        config = config if config is not None else default
+        return BatchedManipulatorEnv(num_envs, config, warp_device=warp_device)
     return gym.vector.SyncVectorEnv([lambda: make_env(env_id, config) for _ in range(num_envs)])

@@ -1,4 +1,5 @@
-"""train(): a stable-baselines3 run on a roboctl environment, evaluated and saved."""
+"""train(): a stable-baselines3 run on a roboctl environment, evaluated and saved (or, on the
+GPU backend, an skrl PPO run on MuJoCo Warp, saved the same way)."""
 
 from __future__ import annotations
 
@@ -85,6 +86,7 @@ def train(
     hidden_layers: tuple[int, ...] = (64, 64),
     learning_rate: float = 1e-3,
     torch_threads: int = 1,
+    device: str | None = None,
 ) -> TrainingResult:
     """Train ``algo`` on ``env_id`` for ``steps`` environment steps and save the policy.
 
@@ -111,8 +113,11 @@ def train(
             default); ``CPU_BATCH``, all in one batched MuJoCo plant
             (:func:`~roboctl.batch.sb3.batched_vec_env`, MuJoCo's thread pool): the physics
             is then MuJoCo, the periodic evaluation runs on a batch of one, and the saved
-            config says so (``plant_kind=MUJOCO``); ``GPU``, MuJoCo Warp (not driven by
-            ``train`` yet).
+            config says so (``plant_kind=MUJOCO``); ``GPU``, all in one MuJoCo Warp batch
+            on ``device``, trained by skrl's PPO
+            (:func:`~roboctl.learning.gpu_training.train_ppo_on_warp`; PPO only, no
+            periodic evaluation, the budget rounded up to a multiple of ``n_envs``, the
+            saved config says ``plant_kind=MUJOCO``).
         eval_every: Evaluate every this many steps; default ``steps // 5``; 0 for never.
         eval_episodes: Episodes per evaluation.
         progress_bar: Show a rich progress bar on the terminal (for the CLI).
@@ -120,10 +125,15 @@ def train(
         learning_rate: Adam step size.
         torch_threads: Threads torch may use while training (restored afterwards); small
             networks run fastest on one.
+        device: The ``GPU`` backend's device: ``None`` for the default CUDA device,
+            ``"cuda:1"``, or ``"cpu"`` to run the GPU code on Warp's CPU device (slow, for
+            tests); other backends take ``None`` only.
 
     Raises:
         UnknownName: For an unregistered id.
-        ValueError: For a non-positive budget or copy count.
+        ValueError: For a non-positive budget or copy count, or options the backend lacks.
+        GpuBackendUnavailable: For the ``GPU`` backend without a CUDA device (unless
+            ``device="cpu"``) or without the gpu extra, before anything is built.
     """
     register_environments()
     if steps < 1 or n_envs < 1:
@@ -136,6 +146,18 @@ def train(
             f"choose one of {', '.join(m.name for m in EnvBackend)}"
         )
     config = config if config is not None else env_config(env_id)
+    if backend is EnvBackend.GPU:
+        return _train_on_gpu(
+            algo, env_id, steps, Path(out_dir), seed,
+            config=config, n_envs=n_envs, device=device, eval_every=eval_every,
+            progress_bar=progress_bar, hidden_layers=hidden_layers,
+            learning_rate=learning_rate, torch_threads=torch_threads,
+        )  # fmt: skip
+    if device is not None:
+        raise ValueError(
+            f"device={device!r} (--device) is the GPU backend's option; use backend="
+            "EnvBackend.GPU (--backend gpu) or leave the device out"
+        )
     if backend is EnvBackend.CPU_BATCH:
         # The batch simulates MuJoCo whatever the config says: record the physics trained on.
         config = dataclasses.replace(config, plant_kind=PlantKind.MUJOCO)
@@ -220,6 +242,56 @@ def train(
         steps=steps,
         wall_time_s=wall_time,
         last_eval_mean_reward=last_reward,
+    )
+
+
+def _train_on_gpu(
+    algo: Algorithm,
+    env_id: str,
+    steps: int,
+    out: Path,
+    seed: int,
+    *,
+    config: EnvConfig,
+    n_envs: int,
+    device: str | None,
+    eval_every: int | None,
+    progress_bar: bool,
+    hidden_layers: tuple[int, ...],
+    learning_rate: float,
+    torch_threads: int,
+) -> TrainingResult:
+    """``train`` on the GPU backend: skrl's PPO on MuJoCo Warp, no periodic evaluation."""
+    if algo is not Algorithm.PPO:
+        raise ValueError(
+            f"the GPU backend trains PPO only, not {algo.value}; use --algo ppo, or "
+            "--backend cpu for SAC"
+        )
+    if eval_every:
+        raise ValueError(
+            f"the GPU backend runs no periodic evaluation (eval_every={eval_every}); leave it "
+            "out and evaluate the saved policy with roboctl.learning.evaluate_policy"
+        )
+    from roboctl.learning.gpu_training import train_ppo_on_warp
+
+    threads = torch.get_num_threads()
+    torch.set_num_threads(torch_threads)
+    try:
+        policy_path, _, trained, wall_time = train_ppo_on_warp(
+            env_id, steps, out, seed,
+            config=config, n_envs=n_envs, device=device, hidden_layers=hidden_layers,
+            learning_rate=learning_rate, progress_bar=progress_bar,
+        )  # fmt: skip
+    finally:
+        torch.set_num_threads(threads)
+    return TrainingResult(
+        out_dir=out,
+        policy_path=policy_path,
+        best_policy_path=None,
+        metadata_path=out / POLICY_DESCRIPTION,
+        steps=trained,
+        wall_time_s=wall_time,
+        last_eval_mean_reward=None,
     )
 
 

@@ -3,15 +3,15 @@
 from __future__ import annotations
 
 import enum
-import importlib
-import math
 from collections.abc import Callable, Sequence
 from typing import cast
 
 import mujoco
 import numpy as np
 import pinocchio as pin
+from numpy.typing import NDArray
 
+from roboctl._numba import kernel
 from roboctl._validation import ArrayLike, as_vector
 from roboctl.capability import Capability
 from roboctl.errors import NonFiniteValue, RobotDescriptionError, SimulationDiverged
@@ -25,25 +25,48 @@ from roboctl.plants.plant import MAX_PLAUSIBLE_SPEED
 from roboctl.plants.sensors import JointSensors
 from roboctl.types import FloatArray, RobotState, SensorReading
 
+IntArray = NDArray[np.int32]
+
 #: Bound once: a module attribute lookup per step shows at 10 kHz.
 _mj_step = mujoco.mj_step
+_ndarray = np.ndarray
+_float64 = np.dtype(np.float64)
+#: Index of MuJoCo's bad-acceleration counter in ``MjData.warning.number``.
+_BAD_QACC = int(mujoco.mjtWarning.mjWARN_BADQACC)
+#: ``tuple.__new__`` of the reading: the named tuple's generated ``__new__`` is a Python
+#: function around it that costs as much again, and a plant builds a reading every step.
+_new_reading = cast(Callable[[type, tuple[object, ...]], SensorReading], tuple.__new__)
 
 
-def _clip_ufunc() -> Callable[..., FloatArray]:
-    """The clip ufunc itself, ``(x, low, high[, out])``: ``np.clip``'s Python-level dispatch
-    costs 2 µs on a 7-vector, four times the ufunc (NumPy 2 keeps it in ``numpy._core``,
-    NumPy 1 in ``numpy.core``)."""
-    for module in ("numpy._core.umath", "numpy.core.umath"):
-        try:
-            return cast(Callable[..., FloatArray], importlib.import_module(module).clip)
-        except (ImportError, AttributeError):  # pragma: no cover - other NumPy layouts
-            continue
-    return np.clip  # pragma: no cover
+@kernel
+def _torque_into(tau: FloatArray, limits: FloatArray, out: FloatArray, warnings: IntArray) -> int:
+    """``out = min(max(tau, limits[0]), limits[1])`` (the clip ufunc's arithmetic) and
+    MuJoCo's count of bad accelerations so far (``warnings[_BAD_QACC]``, ≥ 0); -1, with
+    nothing written, if an entry of ``tau`` is NaN or infinite: a non-finite torque never
+    reaches MuJoCo, and a huge-but-finite one is clipped. One compiled call for what took a
+    Python sum, the clip ufunc and a read through the bindings."""
+    n = tau.shape[0]
+    for i in range(n):
+        if not np.isfinite(tau[i]):
+            return -1
+    for i in range(n):
+        out[i] = min(max(tau[i], limits[0, i]), limits[1, i])
+    return int(warnings[_BAD_QACC])
 
 
-_clip = _clip_ufunc()
-_isfinite = math.isfinite
-_hypot = math.hypot
+@kernel
+def _step_fault(qvel: FloatArray, warnings: IntArray, bad_qacc_before: int) -> int:
+    """After a step: 1 if MuJoCo counted a bad acceleration since ``bad_qacc_before`` (it
+    then resets the data), 2 if ``‖q̇‖`` is not below MAX_PLAUSIBLE_SPEED [rad/s] (a NaN
+    fails the comparison too), 0 if the step is sound."""
+    if warnings[_BAD_QACC] != bad_qacc_before:
+        return 1
+    total = 0.0
+    for i in range(qvel.shape[0]):
+        total += qvel[i] * qvel[i]
+    if not np.sqrt(total) < MAX_PLAUSIBLE_SPEED:
+        return 2
+    return 0
 
 
 class MujocoIntegrator(enum.Enum):
@@ -132,7 +155,9 @@ class MujocoPlant:
         self.torque_max: FloatArray = (
             torque_max if apply_torque_limits else np.full(self._dof, np.inf)
         )
-        self._torque_min: FloatArray = -self.torque_max
+        # Lower and upper torque limits [N·m] in one array: one kernel argument fewer a step.
+        self._limits: FloatArray = np.stack([-self.torque_max, self.torque_max])
+        self.torque_max = self._limits[1]
         self._shape = (self._dof,)
         self._explicit_friction: JointFriction | None = None
         # The file's joint damping and friction are the description's friction law: the plant
@@ -157,7 +182,9 @@ class MujocoPlant:
         # the bindings cost more than the arithmetic on a 7-vector.
         d = self._data
         self._qpos, self._qvel, self._qfrc_applied = d.qpos, d.qvel, d.qfrc_applied
-        self._bad_qacc = d.warning[mujoco.mjtWarning.mjWARN_BADQACC]
+        self._warnings: IntArray = d.warning.number  # a view, like qpos
+        # What every step uses, in one attribute (seven lookups cost a third of a µs).
+        self._hot = (m, d, self._qpos, self._qvel, self._qfrc_applied, self._limits, self._warnings)
         self._q = self._qpos.copy()
         self._v = self._qvel.copy()
         self._t = float(d.time)  # of the latest reading (and of _q, _v)
@@ -174,6 +201,7 @@ class MujocoPlant:
             )
         self.force_sensor = force_sensor
         self._ft_rng = None if force_sensor is None else force_sensor.generator()
+        self._plain_sensors = self._ideal_sensors and force_sensor is None
         self._tool_wrench = np.zeros(6)
         self._jacp = np.zeros((3, m.nv))
         self._jacr = np.zeros((3, m.nv))
@@ -182,6 +210,10 @@ class MujocoPlant:
         self._free_limited = m.jnt_limited.copy()
         self._joint_qpos = np.array(m.jnt_qposadr)
         self._brakes_engaged = False
+        # The kernels' first call in a process loads their machine code (most of a second):
+        # paid here, not by the first step of a run that may be paced by the wall clock.
+        _torque_into(np.zeros(self._dof), self._limits, np.empty(self._dof), self._warnings)
+        _step_fault(self._qvel, self._warnings, 0)
 
     # ------------------------------------------------------------------------- protocol
 
@@ -220,22 +252,21 @@ class MujocoPlant:
 
     def step(self, tau: ArrayLike, substeps: int = 1) -> SensorReading:
         """Hold joint torques ``tau`` [N·m] (clipped to the limits) for ``substeps`` steps."""
-        if type(tau) is not np.ndarray or tau.shape != self._shape or tau.dtype != np.float64:
-            tau = as_vector("tau", tau, self._dof)
-        # The sum is NaN or inf whenever an entry is (summing the Python floats costs no more
-        # than a dot product and less than a NumPy reduction); the exact check runs only then,
-        # so huge-but-finite torques are clipped rather than refused.
-        elif not _isfinite(sum(tau.tolist())) and not np.isfinite(tau).all():
-            raise NonFiniteValue("tau", tau)
-        m, d, qvel, qfrc_applied = self._model, self._data, self._qvel, self._qfrc_applied
-        warnings_before = self._bad_qacc.number
+        if type(tau) is not _ndarray or tau.dtype is not _float64 or tau.shape != self._shape:
+            tau = as_vector("tau", tau, self._dof, finite=False)  # finiteness: just below
+        m, d, qpos, qvel, qfrc_applied, limits, warnings = self._hot
         if self._explicit_friction is None and self._wrench is None and not self.environment:
             # Clipped straight into MuJoCo's input; the reading gets its own copy.
-            _clip(tau, self._torque_min, self.torque_max, qfrc_applied)
+            bad_qacc_before = _torque_into(tau, limits, qfrc_applied, warnings)
+            if bad_qacc_before < 0:
+                raise NonFiniteValue("tau", tau)
             applied = qfrc_applied.copy()
             _mj_step(m, d, substeps)
         else:
-            applied = _clip(tau, self._torque_min, self.torque_max)
+            applied = np.empty(self._dof)
+            bad_qacc_before = _torque_into(tau, limits, applied, warnings)
+            if bad_qacc_before < 0:
+                raise NonFiniteValue("tau", tau)
             interacting = self._wrench is not None or bool(self.environment)
             for _ in range(substeps):
                 if self._explicit_friction is None:
@@ -246,14 +277,19 @@ class MujocoPlant:
                     self._apply_tool_wrench(self._interaction_wrench())
                 _mj_step(m, d)
         self._tau_applied = applied
-        if self._bad_qacc.number != warnings_before:
+        fault = _step_fault(qvel, warnings, bad_qacc_before)
+        if fault == 1:
             # MuJoCo has already reset the data; report the state before the failed step.
             raise SimulationDiverged("MuJoCo bad qacc", d.time, self._q, self._v)
-        # ‖q̇‖ from the Python floats (half the cost of a NumPy dot on a 7-vector); NaN fails
-        # the comparison, so a non-finite velocity is caught too.
-        if not _hypot(*qvel.tolist()) < MAX_PLAUSIBLE_SPEED:
-            raise SimulationDiverged("non-finite or runaway velocity", d.time, d.qpos, qvel)
-        return self._read()
+        if fault:
+            raise SimulationDiverged("non-finite or runaway velocity", d.time, qpos, qvel)
+        if not self._plain_sensors:
+            return self._read()
+        # _read without its branches (ideal joint sensors, no F/T sensor): every step.
+        q = self._q = qpos.copy()
+        v = self._v = qvel.copy()
+        t = self._t = d.time  # a Python float
+        return _new_reading(SensorReading, (t, q, v, applied, None))
 
     @property
     def brakes_engaged(self) -> bool:
@@ -388,9 +424,8 @@ class MujocoPlant:
         wrench = None
         if self.force_sensor is not None and self._ft_rng is not None:
             wrench = self.force_sensor.measure(self._tool_wrench, self._ft_rng)
-        t = self._t = float(self._data.time)
-        # Positional: a NamedTuple built from keywords costs twice as much.
-        return SensorReading(t, q, v, self._tau_applied, wrench)
+        t = self._t = self._data.time  # a Python float
+        return _new_reading(SensorReading, (t, q, v, self._tau_applied, wrench))
 
     def __repr__(self) -> str:
         return f"MujocoPlant({self.name!r}, dof={self._dof}, timestep={self.timestep})"

@@ -53,11 +53,12 @@ import os
 import time
 from collections.abc import Callable, Mapping, Sequence
 from dataclasses import dataclass
-from typing import Any, NamedTuple, Protocol, runtime_checkable
+from typing import Any, NamedTuple, Protocol, cast, runtime_checkable
 
 import numpy as np
 import pinocchio as pin
 
+from roboctl._numba import kernel
 from roboctl._validation import ArrayLike
 from roboctl.controllers.controller import (
     Capability,
@@ -381,6 +382,8 @@ class MultiRateExecutor:
             _check_period(scheduled, divisor / base)
             provided |= getattr(layer, "provides", Capability.NONE)
         self.provided = provided
+        if any(s.handover is Handover.LINEAR for s in ordered):
+            _warm_ramp(plant.dof)
         self._truth: Callable[[], RobotState] | None = None
         self._tool_wrench: Callable[[], FloatArray] | None = None
         if isinstance(plant, SimulatedPlant):
@@ -489,7 +492,18 @@ class EngineRun:
         ]
         self._tick_recorder = TimingRecorder("tick", engine.base_rate_hz, ticks)
         estimated = engine.estimator is not None
-        self._log = _Recorder(engine.plant.dof, ticks, estimated) if record_log else None
+        self._log = (
+            _Recorder(
+                engine.plant.dof,
+                ticks,
+                estimated,
+                engine._truth,
+                engine._tool_wrench,
+                defer_blocks=options is not None,
+            )
+            if record_log
+            else None
+        )
         count = len(scheduled)
         self._latest: list[Any] = [None] * count
         self._previous: list[Any] = [None] * count
@@ -566,6 +580,7 @@ class EngineRun:
         layer_period_ns = [1e9 / r for r in rates]
         latest, previous, ramps = self._latest, self._previous, self._ramps
         servo_update = layers[-1]
+        compute, strip_wrench = _direct_compute(scheduled[-1].layer)
         # The servo's and the tick's timing, six clock readings a tick in one flat list (two
         # method calls fewer a tick), handed to their recorders by _summarise_stamps.
         stamp = self._servo_stamps.append
@@ -573,8 +588,8 @@ class EngineRun:
         produced_at, last_release = self._produced_at, self._last_release
         recorders = self._recorders
         log = self._log
-        truth = engine._truth
-        tool_wrench = engine._tool_wrench
+        # In real time the log's bulk copies run after a tick's end, while waiting.
+        make_block = None if log is None or pacer is None else log.make_block
         reading, state = self.reading, self.state
         k = self.tick
         command: TorqueCommand | None = None
@@ -588,7 +603,7 @@ class EngineRun:
             t = k / base
             if k > 0:
                 state = (
-                    RobotState(reading.t, reading.q, reading.v, reading.wrench)
+                    _new_state(RobotState, (reading.t, reading.q, reading.v, reading.wrench))
                     if estimator is None
                     else estimator.update(reading)
                 )
@@ -616,13 +631,18 @@ class EngineRun:
                     upstream = ramps[i].at((t - produced_at[i]) * rates[i])
             # The servo runs every base tick.
             start = clock()
-            output = servo_update(t, state, upstream)
+            if compute is None:
+                output = servo_update(t, state, upstream)
+            elif strip_wrench and state.wrench is not None:
+                output = compute(RobotState(state.t, state.q, state.v), upstream)
+            else:
+                output = compute(state, upstream)
             servo_end = clock()
             if not isinstance(output, TorqueCommand):
                 raise _not_a_torque(output)
             command = output
             if log is not None:
-                log.record(t, reading, state, upstream, command, truth, tool_wrench)
+                log.record(t, reading, state, upstream, command)
             try:
                 reading = step(command.tau, substeps)
             except CommunicationFault as e:
@@ -645,6 +665,8 @@ class EngineRun:
             stamp(finish)
             stamp(tick_deadline)
             k += 1
+            if make_block is not None:
+                make_block()
             if real_time and finish > tick_deadline:
                 held = k
                 k = _next_due(k, end, t0, period_ns, finish)
@@ -659,47 +681,73 @@ class EngineRun:
         a Gymnasium step, a single-rate real-time servo): the same order within a tick, the
         same pacing and overrun skipping as :meth:`advance`, with the timing taken as a flat
         list of clock readings (wake, each layer's start and end, the tick's end) and
-        summarised once, at :meth:`finish`."""
+        summarised once, at :meth:`finish`. In simulated time a tick wakes when the previous
+        one ends (one clock reading fewer a tick; the loop's own bookkeeping is then the
+        tick's, as it should be)."""
         engine = self.engine
         plant, estimator, clock = engine.plant, engine.estimator, engine.clock_ns
-        updates = [s.layer.update for s in engine.layers]
+        layers = [s.layer for s in engine.layers]
+        updates = [layer.update for layer in layers]
         upstream_layers, servo = updates[:-1], updates[-1]
+        # simulate's pair, a trajectory feeding a controller, called without the layers'
+        # wrappers (two Python calls fewer a tick; what the wrappers do is done here).
+        sample: Callable[[float], Any] | None = None
+        compute: Callable[[RobotState, Any], TorqueCommand] | None = None
+        strip_wrench, lead = False, 0.0
+        if len(layers) == 2 and type(layers[0]) is TrajectoryLayer:
+            compute, strip_wrench = _direct_compute(layers[1])
+            sample, lead = layers[0]._sample, layers[0].lead_s
         base = engine.base_rate_hz
         substeps = engine.substeps
         step = plant.step
         stamp = self._stamps.append
         log = self._log
-        truth, tool_wrench = engine._truth, engine._tool_wrench
+        record = None if log is None else log.record
+        applied = None if log is None else log.applied
         reading, state = self.reading, self.state
         pacer, t0 = self._pacer, self._t0
+        # In real time the log's bulk copies run after a tick's end, while waiting.
+        make_block = None if log is None or pacer is None else log.make_block
         period_ns = 1e9 / base
         stamped = self._stamped_ticks.append
         k = self.tick
+        last = clock()
         while k < end:
             if pacer is None:
-                stamp(clock())
+                stamp(last)
             else:
                 stamp(pacer.wait_until(t0 + round(k * period_ns)))
                 stamped(k)
             t = k / base
             if k > 0:
                 state = (
-                    RobotState(reading.t, reading.q, reading.v, reading.wrench)
+                    _new_state(RobotState, (reading.t, reading.q, reading.v, reading.wrench))
                     if estimator is None
                     else estimator.update(reading)
                 )
-            upstream: Any = None
-            for update in upstream_layers:
+            if compute is not None and sample is not None:
                 stamp(clock())
-                upstream = update(t, state, upstream)
+                upstream = sample(t + lead)
                 stamp(clock())
-            stamp(clock())
-            command = servo(t, state, upstream)
-            stamp(clock())
+                stamp(clock())
+                if strip_wrench and state.wrench is not None:
+                    command = compute(RobotState(state.t, state.q, state.v), upstream)
+                else:
+                    command = compute(state, upstream)
+                stamp(clock())
+            else:
+                upstream = None
+                for update in upstream_layers:
+                    stamp(clock())
+                    upstream = update(t, state, upstream)
+                    stamp(clock())
+                stamp(clock())
+                command = servo(t, state, upstream)
+                stamp(clock())
             if not isinstance(command, TorqueCommand):
                 raise _not_a_torque(command)
-            if log is not None:
-                log.record(t, reading, state, upstream, command, truth, tool_wrench)
+            if record is not None:
+                record(t, reading, state, upstream, command)
             try:
                 reading = step(command.tau, substeps)
             except CommunicationFault as e:
@@ -707,14 +755,16 @@ class EngineRun:
                 self._end_on_fault(e, reading)
                 k += 1
                 break
-            if log is not None:
-                log.applied(reading.tau_applied)
-            finish = clock()
-            stamp(finish)
+            if applied is not None:
+                applied(reading.tau_applied)
+            last = clock()
+            stamp(last)
             k += 1
-            if pacer is not None and finish > t0 + round(k * period_ns):
+            if make_block is not None:
+                make_block()
+            if pacer is not None and last > t0 + round(k * period_ns):
                 held = k
-                k = _next_due(k, end, t0, period_ns, finish)
+                k = _next_due(k, end, t0, period_ns, last)
                 if k > held:  # the drive holds the last torque over the skipped ticks
                     reading = step(command.tau, substeps * (k - held))
         self.tick = k
@@ -821,6 +871,15 @@ class EngineRun:
         return self._tick_recorder.start_ns.astype(float)
 
 
+def _direct_compute(layer: Any) -> tuple[Callable[[RobotState, Any], Any] | None, bool]:
+    """A :class:`ControllerLayer`'s ``controller.compute`` (bound after the layer's reset),
+    for the loops to call without the layer's wrapper, and whether to strip the wrench from
+    the state first (what the wrapper does); ``(None, False)`` for any other layer."""
+    if type(layer) is not ControllerLayer:
+        return None, False
+    return layer._compute, not layer._pass_wrench
+
+
 def _not_a_torque(output: object) -> TypeError:
     return TypeError(
         f"the servo layer returned {type(output).__name__}, not a TorqueCommand; the servo "
@@ -903,6 +962,40 @@ def _layer_name(layer: Any) -> str:
     return type(layer).__name__
 
 
+#: ``tuple.__new__`` of the state built from each reading: the named tuple's generated
+#: ``__new__`` is a Python function around it that costs as much again.
+_new_state = cast(Callable[[type, tuple[object, ...]], RobotState], tuple.__new__)
+#: ``tuple.__new__`` of a joint reference: the named tuple's generated ``__new__`` is a Python
+#: function around it that costs as much again, and a ramp hands out one every servo tick.
+_new_reference = cast(Callable[[type, tuple[object, ...]], JointReference], tuple.__new__)
+
+
+@kernel
+def _ramp_table(
+    a_t: float, b_t: float, ends: FloatArray, times: FloatArray, table: FloatArray
+) -> None:
+    """Row ``j`` of the linear ramp from reference ``a`` to ``b`` at ``s = j / ticks``:
+    ``times[j] = a.t + s (b.t − a.t)`` and ``table[:, j] = a + s (b − a)`` for q, v, a, with
+    ``ends`` the stacked ``(a.q, a.v, a.a, b.q, b.v, b.a)`` (the NumPy code's operations in its
+    order, so the same bits). Stacked, the references' arrays reach the kernel as one fresh
+    array: one compiled signature whether they are writeable or not (a new signature met in
+    a run loads its machine code there, ~4 ms)."""
+    ticks = times.shape[0]
+    for j in range(ticks):
+        s = j / ticks
+        times[j] = a_t + s * (b_t - a_t)
+        for row in range(3):
+            for i in range(ends.shape[1]):
+                start = ends[row, i]
+                table[row, j, i] = start + s * (ends[row + 3, i] - start)
+
+
+def _warm_ramp(dof: int) -> None:
+    """Call the ramp's kernel once: its first call in a process loads its machine code (a
+    good part of a second), which a real-time run must not pay at its first slower tick."""
+    _ramp_table(0.0, 1.0, np.zeros((6, dof)), np.empty(2), np.empty((3, 2, dof)))
+
+
 class _Ramp:
     """Linear hand-over from an upstream layer's previous output ``a`` to its latest ``b``:
     ``at(s)`` is ``a + s (b − a)`` for ``s ∈ (0, 1)``, ``a`` before and ``b`` after (an upstream
@@ -914,13 +1007,16 @@ class _Ramp:
         self.a, self.b = a, b
         self._kind = "same" if a is b else _kind_of(a)
         if self._kind == "joint":
+            # One compiled call for the table (fourteen NumPy calls, 15 µs, landing in the one
+            # servo tick that also runs the slower layer: at 10 kHz, its worst tick).
             self._ticks = ticks
-            s = np.arange(ticks) / ticks
-            self._t = a.t + s * (b.t - a.t)
-            column = s[:, np.newaxis]  # broadcasting: the same products as np.outer, cheaper
-            self._q = a.q + column * (b.q - a.q)
-            self._v = a.v + column * (b.v - a.v)
-            self._a = a.a + column * (b.a - a.a)
+            self._table = np.empty((3, ticks, a.q.size))
+            times = np.empty(ticks)
+            ends = np.concatenate((a.q, a.v, a.a, b.q, b.v, b.a), dtype=np.float64)
+            ends = ends.reshape(6, a.q.size)
+            _ramp_table(float(a.t), float(b.t), ends, times, self._table)
+            self._t = times.tolist()
+            self._q, self._v, self._a = self._table
         elif self._kind == "task":
             # Position and orientation apart (a straight line and a slerp), as the Cartesian
             # trajectories are built, rather than along the SE(3) screw, which bends the path.
@@ -940,7 +1036,9 @@ class _Ramp:
         if kind == "joint":
             j = round(s * self._ticks)
             if j < self._ticks and abs(j - s * self._ticks) < 1e-9 * self._ticks:  # tabulated
-                return JointReference(float(self._t[j]), self._q[j], self._v[j], self._a[j])
+                return _new_reference(
+                    JointReference, (self._t[j], self._q[j], self._v[j], self._a[j])
+                )
             return JointReference(
                 a.t + s * (b.t - a.t),
                 a.q + s * (b.q - a.q),
@@ -980,10 +1078,11 @@ def _kind_of(output: Any) -> str:
 
 
 def _check_log_fits(dof: int, ticks: int) -> None:
-    """Refuse, before allocating it, a log larger than half the machine's memory (a duration
-    of 1e9 s would otherwise ask for terabytes)."""
-    series = 14 * dof + 36  # the float columns of one RunLog row (see _Recorder)
-    needed = 8.0 * series * ticks
+    """Refuse, before the run, a log larger than half the machine's memory (a duration of
+    1e9 s would otherwise ask for terabytes): the arrays a row keeps (see :class:`_Recorder`)
+    and, at the end, the series laid out."""
+    series = 14 * dof + 36  # the float columns of one RunLog row
+    needed = (8.0 * series + _SPARSE_ROW_BYTES) * ticks
     try:
         memory = float(os.sysconf("SC_PAGE_SIZE") * os.sysconf("SC_PHYS_PAGES"))
     except (ValueError, OSError, AttributeError):  # pragma: no cover - no sysconf
@@ -995,34 +1094,107 @@ def _check_log_fits(dof: int, ticks: int) -> None:
         )
 
 
-class _Recorder:
-    """The one writer of :class:`RunLog` rows: preallocated series, one row per executed
-    base tick (true state where the plant is simulated, NaN otherwise)."""
+#: Rows a recorder keeps as references before it concatenates them (while in the cache);
+#: at least the number of dense series, which it concatenates one a tick.
+_CHUNK = 64
 
-    def __init__(self, dof: int, ticks: int, estimated: bool) -> None:
+#: What the sparse series keep a row at most [bytes]: a task reference with its pose, twist,
+#: acceleration, posture, wrench and normal (about 1.1 kB), a tool wrench and an F/T reading
+#: (176 bytes each, an array object and its allocation).
+_SPARSE_ROW_BYTES = 1536.0
+
+
+class _Recorder:
+    """The one writer of :class:`RunLog` rows: one row per executed base tick (true state
+    where the plant is simulated, NaN otherwise).
+
+    A row keeps references to the arrays the parts handed out — readings, states, references
+    and commands, whose arrays are never written to afterwards (see :mod:`roboctl.types` and
+    :class:`~roboctl.plants.plant.Plant`) — and every :data:`_CHUNK` rows each series is
+    concatenated into a block (one series a tick, in turn), while those arrays are still in
+    the cache (the same arrays laid out at the end of a run cost ten times as much, a cache
+    miss each) and so that their memory is reused. An append costs a fifth of a row written
+    into a preallocated table.
+    The rare series — the tool wrench (a plant without contact hands out the same zero
+    wrench every step: kept once), the F/T readings and the task references — are kept by
+    row and laid out at the end.
+
+    Args:
+        dof: Joints of the plant.
+        ticks: Most rows of the run.
+        estimated: Whether an estimator stands between the readings and the layers.
+        truth: The plant's exact state, or ``None`` (then the true series are NaN).
+        tool_wrench: The true tool wrench, or ``None`` (then that series is NaN).
+        defer_blocks: Leave the concatenations to :meth:`make_block`, which a real-time loop
+            calls after a tick has ended, in its wait for the next deadline (a block costs
+            ~20 µs there, which would otherwise land in every fifth tick).
+    """
+
+    def __init__(
+        self,
+        dof: int,
+        ticks: int,
+        estimated: bool,
+        truth: Callable[[], RobotState] | None,
+        tool_wrench: Callable[[], FloatArray] | None,
+        defer_blocks: bool = False,
+    ) -> None:
         _check_log_fits(dof, ticks)
-        nan = np.nan
+        self.dof = dof
+        self._defer_blocks = defer_blocks
+        self._next_block = 0
         self.estimated = estimated
-        self.t = np.empty(ticks)
-        self.q = np.full((ticks, dof), nan)
-        self.v = np.full((ticks, dof), nan)
-        self.q_measured = np.empty((ticks, dof))
-        self.v_measured = np.empty((ticks, dof))
-        self.q_estimated = np.empty((ticks, dof)) if estimated else self.q_measured
-        self.v_estimated = np.empty((ticks, dof)) if estimated else self.v_measured
-        self.q_ref = np.full((ticks, dof), nan)
-        self.v_ref = np.full((ticks, dof), nan)
-        self.a_ref = np.full((ticks, dof), nan)
-        self.tau = np.empty((ticks, dof))
-        self.tau_applied = np.empty((ticks, dof))
-        self.task_position_ref = np.full((ticks, 3), nan)
-        self.task_rotation_ref = np.full((ticks, 9), nan)
-        self.task_wrench_ref = np.full((ticks, 6), nan)
-        self.task_normal = np.full((ticks, 3), nan)
-        self.wrench = np.full((ticks, 6), nan)
-        self.wrench_measured = np.full((ticks, 6), nan)
-        self.row = 0
-        self._ideal_rows: list[int] = []
+        self._truth, self._tool_wrench = truth, tool_wrench
+        self._nan = np.full(dof, np.nan)
+        self._zero = np.zeros(dof)
+        self.t: list[float] = []
+        self.q: list[FloatArray] = []
+        self.v: list[FloatArray] = []
+        self.q_measured: list[FloatArray] = []
+        self.v_measured: list[FloatArray] = []
+        # Without an estimator the layers see the readings: one list for both series.
+        self.q_estimated: list[FloatArray] = [] if estimated else self.q_measured
+        self.v_estimated: list[FloatArray] = [] if estimated else self.v_measured
+        self.q_ref: list[FloatArray] = []
+        self.v_ref: list[FloatArray] = []
+        self.a_ref: list[FloatArray] = []
+        self.tau: list[FloatArray] = []
+        self.tau_applied: list[FloatArray] = []
+        self._dense = (
+            self.q, self.v, self.q_measured, self.v_measured, self.q_ref, self.v_ref,
+            self.a_ref, self.tau, self.tau_applied,
+        ) + ((self.q_estimated, self.v_estimated) if estimated else ())  # fmt: skip
+        self._blocks: tuple[list[FloatArray], ...] = tuple([] for _ in self._dense)
+        self._tau_applied_blocked = 0  # rows of tau_applied in blocks (rows ended before)
+        # Sparse series, as (row, value): at that row, or from that row on (the wrench).
+        self._wrench: list[tuple[int, FloatArray]] = []
+        self._last_wrench: FloatArray | None = None
+        self._wrench_measured: list[tuple[int, FloatArray]] = []
+        self._task: list[tuple[int, TaskReference]] = []
+        #: The torque the plant applied over the tick just recorded: ends the row.
+        self.applied: Callable[[FloatArray], None] = self.tau_applied.append
+
+    @property
+    def row(self) -> int:
+        """Rows ended so far."""
+        return self._tau_applied_blocked + len(self.tau_applied)
+
+    def _flush(self, series: int) -> None:
+        """The pending arrays of one dense series, concatenated into a block."""
+        pending = self._dense[series]
+        if pending:
+            if pending is self.tau_applied:
+                self._tau_applied_blocked += len(pending)
+            self._blocks[series].append(np.concatenate(pending, dtype=float))
+            pending.clear()
+
+    def make_block(self) -> None:
+        """Concatenate the next dense series in turn if it has :data:`_CHUNK` rows pending
+        (at most one concatenation a call)."""
+        series = self._next_block
+        if len(self._dense[series]) >= _CHUNK:
+            self._flush(series)
+            self._next_block = (series + 1) % len(self._dense)
 
     def record(
         self,
@@ -1031,53 +1203,45 @@ class _Recorder:
         state: RobotState,
         reference: Any,
         command: TorqueCommand,
-        truth: Callable[[], RobotState] | None,
-        tool_wrench: Callable[[], FloatArray] | None,
     ) -> None:
         """The row of the tick at ``t``, before the plant steps."""
-        k = self.row
-        self.t[k] = t
-        if truth is not None:
-            true_state = truth()
-            self.q[k] = true_state.q
-            self.v[k] = true_state.v
-            # Ideal sensors hand out the true arrays themselves: copy them once, at the end.
-            if reading.q is true_state.q and reading.v is true_state.v:
-                self._ideal_rows.append(k)
-            else:
-                self.q_measured[k] = reading.q
-                self.v_measured[k] = reading.v
-        else:
-            self.q_measured[k] = reading.q
-            self.v_measured[k] = reading.v
+        k = len(self.t)
+        # One series a tick, in turn: a tick pays one concatenation (~8 µs), never all.
+        series = k % _CHUNK
+        if series < len(self._dense) and k >= _CHUNK and not self._defer_blocks:
+            self._flush(series)
+        self.t.append(t)
+        if self._truth is not None:
+            true_state = self._truth()
+            self.q.append(true_state.q)
+            self.v.append(true_state.v)
+        self.q_measured.append(reading.q)
+        self.v_measured.append(reading.v)
         if self.estimated:
-            self.q_estimated[k] = state.q
-            self.v_estimated[k] = state.v
-        if type(reference) is JointReference:
-            self.q_ref[k] = reference.q
-            self.v_ref[k] = reference.v
-            self.a_ref[k] = reference.a
-        elif type(reference) is TaskReference:
-            self.q_ref[k] = reference.posture
-            self.v_ref[k] = 0.0
-            self.a_ref[k] = 0.0
-            pose = reference.pose
-            self.task_position_ref[k] = pose.translation
-            self.task_rotation_ref[k] = pose.rotation.ravel()
-            if reference.wrench is not None:
-                self.task_wrench_ref[k] = reference.wrench
-            if reference.normal is not None:
-                self.task_normal[k] = reference.normal
-        self.tau[k] = command.tau
+            self.q_estimated.append(state.q)
+            self.v_estimated.append(state.v)
+        kind = type(reference)
+        if kind is JointReference:
+            self.q_ref.append(reference.q)
+            self.v_ref.append(reference.v)
+            self.a_ref.append(reference.a)
+        elif kind is TaskReference:
+            self.q_ref.append(reference.posture)
+            self.v_ref.append(self._zero)
+            self.a_ref.append(self._zero)
+            self._task.append((k, reference))
+        else:
+            self.q_ref.append(self._nan)
+            self.v_ref.append(self._nan)
+            self.a_ref.append(self._nan)
+        self.tau.append(command.tau)
         if reading.wrench is not None:
-            self.wrench_measured[k] = reading.wrench
-        if tool_wrench is not None:
-            self.wrench[k] = tool_wrench()
-
-    def applied(self, tau_applied: FloatArray) -> None:
-        """The torque the plant applied over the tick just recorded; ends the row."""
-        self.tau_applied[self.row] = tau_applied
-        self.row += 1
+            self._wrench_measured.append((k, reading.wrench))
+        if self._tool_wrench is not None:
+            wrench = self._tool_wrench()
+            if wrench is not self._last_wrench:
+                self._wrench.append((k, wrench))
+                self._last_wrench = wrench
 
     def finish(
         self,
@@ -1086,22 +1250,53 @@ class _Recorder:
         diagnostics: Mapping[str, FloatArray],
     ) -> RunLog:
         """The log of the executed ticks, with the servo layer's compute times [s]."""
-        rows = self.row
-        if self._ideal_rows:
-            ideal = np.array(self._ideal_rows, dtype=np.intp)
-            self.q_measured[ideal] = self.q[ideal]
-            self.v_measured[ideal] = self.v[ideal]  # (and the estimate, without an estimator)
-        names = (
-            "q", "v", "q_measured", "v_measured", "q_estimated", "v_estimated", "q_ref",
-            "v_ref", "a_ref", "tau", "tau_applied", "task_position_ref", "task_rotation_ref",
-            "task_wrench_ref", "task_normal", "wrench", "wrench_measured",
-        )  # fmt: skip
-        arrays = {name: getattr(self, name)[:rows].copy() for name in names}
-        extras = {name: np.asarray(value, dtype=float) for name, value in diagnostics.items()}
+        rows, dof = self.row, self.dof
+        for series in range(len(self._dense)):
+            self._flush(series)
+        layout = dict(zip(map(id, self._dense), self._blocks, strict=True))
+
+        def stacked(series: list[FloatArray]) -> FloatArray:
+            blocks = layout.get(id(series))
+            if blocks is None:  # a list made here, not a recorded series
+                blocks = [np.concatenate(series, dtype=float)] if series else []
+            flat = np.concatenate(blocks) if blocks else np.empty(0)
+            if flat.size < rows * dof:  # a series the run did not have: NaN
+                return np.full((rows, dof), np.nan)
+            table: FloatArray = flat[: rows * dof].reshape(rows, dof)
+            return table
+
+        def sparse(entries: list[tuple[int, FloatArray]], width: int, hold: bool) -> FloatArray:
+            table = np.full((rows, width), np.nan)
+            if not entries:
+                return table
+            ends = [k for k, _ in entries[1:]] + [rows] if hold else [k + 1 for k, _ in entries]
+            for (k, value), end in zip(entries, ends, strict=True):
+                table[k:end] = value
+            return table
+
+        task = self._task
         return RunLog(
-            t=self.t[:rows].copy(),
+            t=np.array(self.t[:rows], dtype=float),
+            q=stacked(self.q),
+            v=stacked(self.v),
+            q_measured=stacked(self.q_measured),
+            v_measured=stacked(self.v_measured),
+            q_estimated=stacked(self.q_estimated),
+            v_estimated=stacked(self.v_estimated),
+            q_ref=stacked(self.q_ref),
+            v_ref=stacked(self.v_ref),
+            a_ref=stacked(self.a_ref),
+            tau=stacked(self.tau),
+            tau_applied=stacked(self.tau_applied),
             compute_time=np.asarray(compute_s[:rows], dtype=float),
+            task_position_ref=sparse([(k, r.pose.translation) for k, r in task], 3, False),
+            task_rotation_ref=sparse([(k, r.pose.rotation.ravel()) for k, r in task], 9, False),
+            task_wrench_ref=sparse(
+                [(k, r.wrench) for k, r in task if r.wrench is not None], 6, False
+            ),
+            task_normal=sparse([(k, r.normal) for k, r in task if r.normal is not None], 3, False),
+            wrench=sparse(self._wrench, 6, True),
+            wrench_measured=sparse(self._wrench_measured, 6, False),
             metadata=metadata,
-            extras=extras,
-            **arrays,
+            extras={name: np.asarray(value, dtype=float) for name, value in diagnostics.items()},
         )

@@ -9,6 +9,7 @@ from collections.abc import Callable, Mapping
 
 import numpy as np
 
+from roboctl._numba import kernel
 from roboctl.controllers.controller import Capability, Controller, ReportsDiagnostics
 from roboctl.errors import DimensionMismatch, NonFiniteValue
 from roboctl.models.robot_model import RobotModel
@@ -126,6 +127,8 @@ class SafetyController:
         self._mode = SafetyState.ARMED
         self._trips: list[SafetyTrip] = []
         self._last_tau: FloatArray = self._zero
+        # The kernel's first call in a process loads its machine code: here, not in a tick.
+        _limit_into(self._zero, self._zero, self._delta_max, self._tau_max, True, np.empty(n))
         self._last_q: FloatArray = model.home.copy()
         self._last_v: FloatArray = self._zero
         self._last_t = -math.inf
@@ -335,16 +338,10 @@ class SafetyController:
 
     def _limit(self, tau: FloatArray) -> FloatArray:
         """Saturate and rate-limit ``tau``; the result is exactly ``tau`` when no bound binds."""
-        if self._rate_limited:
-            last, delta = self._last_tau, self._delta_max
-            lower = last - delta
-            np.maximum(lower, self._neg_tau_max, out=lower)
-            upper = last + delta
-            np.minimum(upper, self._tau_max, out=upper)
-        else:
-            lower, upper = self._neg_tau_max, self._tau_max
-        out = np.maximum(tau, lower)
-        np.minimum(out, upper, out=out)
+        if tau.dtype != np.float64:  # one compiled signature: float vectors
+            tau = tau.astype(np.float64)
+        out = np.empty(tau.shape)
+        _limit_into(tau, self._last_tau, self._delta_max, self._tau_max, self._rate_limited, out)
         self._last_tau = out
         return out
 
@@ -467,6 +464,28 @@ class SafetyController:
             "safety layer stopped after %d ticks of safe hold: brakes engaged", self._hold_count
         )
         return True
+
+
+@kernel
+def _limit_into(
+    tau: FloatArray,
+    last: FloatArray,
+    delta: FloatArray,
+    tau_max: FloatArray,
+    rate_limited: bool,
+    out: FloatArray,
+) -> None:
+    """``out = min(max(tau, max(last − δ, −τmax)), min(last + δ, τmax))`` (without the rate
+    limit: ``min(max(tau, −τmax), τmax)``): saturation and rate limit in one compiled call
+    for six NumPy calls, with NumPy's maximum and minimum (NaN propagates) in the same
+    order, so the same bits."""
+    for i in range(tau.shape[0]):
+        if rate_limited:
+            lower = np.maximum(last[i] - delta[i], -tau_max[i])
+            upper = np.minimum(last[i] + delta[i], tau_max[i])
+        else:
+            lower, upper = -tau_max[i], tau_max[i]
+        out[i] = np.minimum(np.maximum(tau[i], lower), upper)
 
 
 def _finite_reference(ref: Reference) -> bool:

@@ -134,9 +134,12 @@ class TimingRecorder:
         self.name = name
         self.rate_hz = float(rate_hz)
         self.period_ns = 1e9 / self.rate_hz
+        # One executions at a time (record) in lists; many at once (extend) as arrays, kept
+        # as they come: no round trip through Python integers. Columns: start, end, deadline.
         self._start: list[int] = []
         self._end: list[int] = []
         self._deadline: list[int] = []
+        self._blocks: list[NDArray[np.int64]] = []
 
     def record(self, start_ns: int, end_ns: int, deadline_ns: int) -> None:
         """One execution from ``start_ns`` to ``end_ns`` that was due by ``deadline_ns``."""
@@ -151,24 +154,39 @@ class TimingRecorder:
         deadline_ns: NDArray[np.int64],
     ) -> None:
         """Many executions at once (the engine's lockstep loop records them in bulk)."""
-        self._start.extend(start_ns.tolist())
-        self._end.extend(end_ns.tolist())
-        self._deadline.extend(deadline_ns.tolist())
+        self._flush()
+        self._blocks.append(np.stack([start_ns, end_ns, deadline_ns]).astype(np.int64))
+
+    def _flush(self) -> None:
+        if self._start:
+            self._blocks.append(np.array([self._start, self._end, self._deadline], np.int64))
+            self._start, self._end, self._deadline = [], [], []
+
+    def _columns(self) -> NDArray[np.int64]:
+        """(3, executions): start, end and deadline [ns], in the order recorded."""
+        self._flush()
+        if len(self._blocks) != 1:
+            empty = [np.empty((3, 0), dtype=np.int64)]
+            self._blocks = [np.concatenate(self._blocks or empty, axis=1)]
+        return self._blocks[0]
 
     @property
     def count(self) -> int:
         """Executions recorded."""
-        return len(self._start)
+        return len(self._start) + sum(int(block.shape[1]) for block in self._blocks)
 
     @property
     def compute_ns(self) -> NDArray[np.int64]:
         """Compute time of each recorded execution [ns]."""
-        return np.array(self._end, dtype=np.int64) - np.array(self._start, dtype=np.int64)
+        columns = self._columns()
+        result: NDArray[np.int64] = columns[1] - columns[0]
+        return result
 
     @property
     def start_ns(self) -> NDArray[np.int64]:
         """Start time of each recorded execution [ns] on the executor's clock."""
-        return np.array(self._start, dtype=np.int64)
+        start: NDArray[np.int64] = self._columns()[0].copy()
+        return start
 
     def summary(self, *, scheduled: int, real_time: bool) -> LayerTiming:
         """Statistics over the recorded executions.
@@ -182,12 +200,13 @@ class TimingRecorder:
         n = self.count
         compute_us = self.compute_ns / 1e3
         if n >= 2 and real_time:
-            period_error_us = np.abs(np.diff(self.start_ns) - self.period_ns) / 1e3
+            period_error_us = np.abs(np.diff(self._columns()[0]) - self.period_ns) / 1e3
         elif n >= 2:
             period_error_us = np.zeros(n - 1)
         else:
             period_error_us = np.empty(0)
-        overruns = int((np.array(self._end) > np.array(self._deadline)).sum()) if n else 0
+        columns = self._columns()
+        overruns = int((columns[1] > columns[2]).sum())
         pe50, pe99, pemax = _percentiles(period_error_us)
         c50, c99, cmax = _percentiles(compute_us)
         return LayerTiming(

@@ -128,6 +128,9 @@ class PiecewisePolynomial:
         for _ in range(self._degree):
             powers.append(powers[-1] * u)
         r = self._matrices[k] @ np.array(powers)
+        # Read-only like the held arrays: every sample then has one array type, so a compiled
+        # law meets no new argument type (and compiles nothing) when the motion ends mid-run.
+        r.flags.writeable = False
         n = self._n
         return JointReference(t=t, q=r[:n], v=r[n : 2 * n], a=r[2 * n :])
 

@@ -11,7 +11,7 @@ from roboctl.capability import Capability
 from roboctl.models.limits import JointLimits
 from roboctl.trajectories._arguments import joint_vector
 from roboctl.trajectories._limit_check import Extremes, check_dof, check_extremes
-from roboctl.types import JointReference
+from roboctl.types import FloatArray, JointReference
 
 
 class SinusoidTrajectory:
@@ -91,6 +91,13 @@ class SinusoidTrajectory:
         r = self._offset + self._gain * np.sin(self._rate * t + self._shift)
         n = self._n
         return JointReference(t=t, q=r[:n], v=r[n : 2 * n], a=r[2 * n :])
+
+    def coefficients(self) -> tuple[FloatArray, FloatArray, FloatArray, FloatArray]:
+        """``(offset, gain, rate, shift)``, each (3n,), with ``[q; v; a] = offset + gain ·
+        sin(rate · t + shift)``: what :meth:`sample` evaluates, for a batch of sinusoids to
+        stack (copies). Offset and gain in [rad], [rad/s], [rad/s²] by block of n, rate in
+        [rad/s], shift in [rad]."""
+        return self._offset.copy(), self._gain.copy(), self._rate.copy(), self._shift.copy()
 
     def extremes(self, order: int) -> Extremes:
         """Per-joint lowest and highest value over all time of q (``order`` 0) [rad], q̇ (1)

@@ -58,3 +58,27 @@ class PolarisedDynamics:
         Y: FloatArray = regress(self._model, self._data, q, half_sum, a)
         Y -= regress(self._free, self._free_data, q, half_difference, self._zeros)
         return Y
+
+    def body_terms(
+        self,
+        q: FloatArray,
+        half_sum: FloatArray,
+        half_difference: FloatArray,
+        a: FloatArray,
+        joint: int,
+    ) -> tuple[FloatArray, FloatArray, FloatArray, FloatArray, FloatArray]:
+        """The two passes of :meth:`torque`, unsubtracted, with what one body's block of the
+        regressor needs, arguments as :meth:`torque`: ``(τ₊, τ₋, B₊, B₋, J)`` with
+        ``τ₊ − τ₋`` the torque of :meth:`torque`, ``B±`` the 6×10 regressor of the body of
+        ``joint`` after each pass (its wrench, local frame, is ``B π_body``) and ``J`` the
+        joint's 6×n Jacobian (local frame), so that ``Jᵀ (B₊ − B₋)`` is that body's 10
+        columns of :meth:`regressor`; new arrays."""
+        model, data, free, free_data = self._model, self._data, self._free, self._free_data
+        tau: FloatArray = pin.rnea(model, data, q, half_sum, a)
+        body: FloatArray = pin.jointBodyRegressor(model, data, joint)
+        tau_free: FloatArray = pin.rnea(free, free_data, q, half_difference, self._zeros)
+        body_free: FloatArray = pin.jointBodyRegressor(free, free_data, joint)
+        # Last: the body regressors read the RNEA passes' velocities and accelerations in
+        # Data, which the Jacobian's own kinematics pass may rewrite.
+        J: FloatArray = pin.computeJointJacobian(model, data, q, joint)
+        return tau, tau_free, body, body_free, J

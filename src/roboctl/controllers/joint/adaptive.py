@@ -27,10 +27,12 @@ from dataclasses import dataclass
 
 import numpy as np
 
+from roboctl._numba import kernel
 from roboctl._validation import ArrayLike, as_vector, check_state, positive_period
 from roboctl.controllers.controller import Capability
 from roboctl.controllers.gains import _broadcast_fields, _gain_vector, _positive_number
 from roboctl.controllers.joint._polarised import PolarisedDynamics
+from roboctl.controllers.joint.pd_gravity import _check_sizes, _size_error
 from roboctl.controllers.references import joint_reference
 from roboctl.errors import DimensionMismatch, InvalidGains
 from roboctl.models.robot_model import RobotModel
@@ -136,10 +138,15 @@ class ParameterMap:
         return cls(offset=model.dynamic_parameters(), basis=basis)
 
 
+def _payload_joint(model: RobotModel) -> int:
+    """Pinocchio index of the joint whose body carries the tool frame."""
+    joint: int = model.pinocchio_model.frames[model.frame_id(model.tool_frame)].parentJoint
+    return joint
+
+
 def _payload_columns(model: RobotModel) -> slice:
     """Columns of ``π`` of the body that carries the tool frame."""
-    joint = model.pinocchio_model.frames[model.frame_id(model.tool_frame)].parentJoint
-    start = PARAMETERS_PER_BODY * (joint - 1)
+    start = PARAMETERS_PER_BODY * (_payload_joint(model) - 1)
     return slice(start, start + PARAMETERS_PER_BODY)
 
 
@@ -334,22 +341,35 @@ class AdaptiveController:
 
         # Hot-path constants.
         self._dynamics = PolarisedDynamics(model)
-        self._armature = model.armature
-        self._has_armature = bool(self._armature.any())
         self._lambda = self.gains.bandwidth
-        self._kd = self.gains.damping
         gamma = self.gains.adaptation_gain
-        self._step_gain = self.control_period * gamma  # h Γ, vector or matrix
+        step_gain = self.control_period * gamma  # h Γ, vector or matrix
         self._gamma_is_matrix = gamma.ndim == 2
-        # The three ParameterMap shapes worth a fast path: identity, a column block, general.
-        self._columns: slice | None = None
-        self._basis: FloatArray | None = None
+        # Rows [Λ, K_D, armature] for the sliding-variable kernel, and its outputs
+        # [s, q̈_r, ½ (q̇ + q̇_r), −½ (q̇ − q̇_r)] as views made once.
+        self._joint_constants = np.array([self._lambda, self.gains.damping, model.armature])
+        self._work = np.zeros((4, n))
+        _, self._a_r, self._half_sum, self._half_difference = self._work
+        # Rows [θ̂(0), lower bound, upper bound, diagonal of h Γ, the kernel's scratch for the
+        # gradient] (a matrix Γ in its own array), so that the update kernel passes few arrays
+        # (each costs ≈ 0.1 µs) and allocates none.
+        diagonal = np.zeros(p) if self._gamma_is_matrix else step_gain
+        self._parameter_rows = np.array(
+            [self._initial, self._lower, self._upper, diagonal, np.zeros(p)]
+        )
+        self._step_matrix = step_gain if self._gamma_is_matrix else np.zeros((1, 1))
+        # PAYLOAD adapts the tool body's 10 parameters only: its block of Y is Jᵀ (B₊ − B₋)
+        # with B± that body's regressor after each of the two RNEA passes (whose difference is
+        # the nominal part Y π_nominal + armature ⊙ q̈_r of the torque) and J its joint's
+        # Jacobian: two RNEA passes, two 6×10 body regressors and one Jacobian cost less than
+        # the two full regressor passes that any other map needs.
+        self._payload_joint = 0
+        self._Y_adapted = np.zeros((n, p))
         if adapted is AdaptedParameters.PAYLOAD:
-            self._columns = _payload_columns(model)
-        elif adapted is not AdaptedParameters.ALL:
-            self._basis = self.parameter_map.basis
+            self._payload_joint = _payload_joint(model)
+        self._identity = adapted is AdaptedParameters.ALL
+        self._basis = self.parameter_map.basis if not self._identity else np.zeros((1, 1))
         self._offset = self.parameter_map.offset
-        self._has_offset = bool(self._offset.any())
 
         self._estimate: FloatArray = self._initial.copy()
         self._history = np.empty((_INITIAL_HISTORY_ROWS if keep_history else 0, p))
@@ -415,54 +435,194 @@ class AdaptiveController:
         """Joint torques [N·m] for this tick; then ``θ̂`` advances by one control period.
         MissingJointReference for anything but a JointReference."""
         ref = joint_reference(ref, "AdaptiveController")
-        q, v = state.q, state.v
-        lam = self._lambda
-        de = ref.v - v
-        s = lam * (ref.q - q)
-        s += de  # s = ė + Λ e = q̇_r − q̇
-        a_r = lam * de
-        a_r += ref.a
-        # Y(q, q̇, q̇_r, q̈_r) in two regressor passes: ½ (q̇ + q̇_r) = q̇ + ½ s and
-        # ½ (q̇ − q̇_r) = −½ s, whose sign does not matter (see PolarisedDynamics).
-        half_s = s * 0.5
-        Y = self._dynamics.regressor(q, v + half_s, half_s, a_r)
-        if self._columns is not None:
-            Y_adapted = Y[:, self._columns]
-        elif self._basis is not None:
-            Y_adapted = np.dot(Y, self._basis)
-        else:
-            Y_adapted = Y
-        estimate = self._estimate
-        # np.dot rather than @: on these sizes its dispatch costs a third less.
-        tau = np.dot(Y_adapted, estimate)
-        if self._has_offset:
-            tau += np.dot(Y, self._offset)
-        if self._has_armature:
-            tau += self._armature * a_r
-        tau += self._kd * s
-
+        q = state.q
+        if _sliding_terms(self._joint_constants, q, state.v, ref.q, ref.v, ref.a, self._work):
+            raise _size_error("AdaptiveController", self.model.dof, q, state.v, *ref[1:])
+        row = -1
         if self.keep_history:
-            self._record(estimate)
-        gradient = np.dot(s, Y_adapted)  # Y_adaptedᵀ s
-        if self.leakage:
-            gradient -= self.leakage * (estimate - self._initial)
-        if self._gamma_is_matrix:
-            estimate = estimate + self._step_gain @ gradient
+            row = self._history_rows
+            if row == self._history.shape[0]:
+                self._grow_history()
+            self._history_rows = row + 1
+        dynamics, joint = self._dynamics, self._payload_joint
+        if joint:
+            tau, free, B, B_free, J = dynamics.body_terms(
+                q, self._half_sum, self._half_difference, self._a_r, joint
+            )
+            _adapt_payload(
+                tau, free, B, B_free, J, self._work, self._joint_constants,
+                self._parameter_rows, self._step_matrix, self._gamma_is_matrix,
+                self.leakage, self._bounded, self._estimate, self._history, row,
+                self._Y_adapted,
+            )  # fmt: skip
         else:
-            estimate = estimate + self._step_gain * gradient
-        if self._bounded:
-            estimate = np.minimum(np.maximum(estimate, self._lower), self._upper)
-        self._estimate = estimate
+            # Y(q, q̇, q̇_r, q̈_r) in two regressor passes (see PolarisedDynamics).
+            Y = dynamics.regressor(q, self._half_sum, self._half_difference, self._a_r)
+            tau = np.empty(self.model.dof)
+            _adapt_general(
+                Y, self._identity, self._basis, self._offset, self._work,
+                self._joint_constants, self._parameter_rows, self._step_matrix,
+                self._gamma_is_matrix, self.leakage, self._bounded, self._estimate,
+                self._history, row, self._Y_adapted, tau,
+            )  # fmt: skip
         return TorqueCommand(tau)
 
-    def _record(self, estimate: FloatArray) -> None:
-        rows = self._history_rows
-        if rows == self._history.shape[0]:
-            grown = np.empty((max(2 * rows, _INITIAL_HISTORY_ROWS), self._history.shape[1]))
-            grown[:rows] = self._history
-            self._history = grown
-        self._history[rows] = estimate
-        self._history_rows = rows + 1
+    def _grow_history(self) -> None:
+        """Double the estimate history's buffer (rows already recorded are kept)."""
+        rows = self._history.shape[0]
+        grown = np.empty((max(2 * rows, _INITIAL_HISTORY_ROWS), self._history.shape[1]))
+        grown[:rows] = self._history
+        self._history = grown
+
+
+@kernel
+def _sliding_terms(
+    constants: FloatArray,
+    q: FloatArray,
+    v: FloatArray,
+    q_ref: FloatArray,
+    v_ref: FloatArray,
+    a_ref: FloatArray,
+    work: FloatArray,
+) -> int:
+    """``work`` rows ``[s, q̈_r, ½ (q̇ + q̇_r), −½ (q̇ − q̇_r)]``: ``s = Λ e + ė``,
+    ``q̈_r = Λ ė + q̈_d``, and the half sums ``q̇ + ½ s`` and ``½ s`` (constants rows
+    ``[Λ, …]``). Returns 0, or as :func:`~roboctl.controllers.joint.pd_gravity._check_sizes`."""
+    status = _check_sizes(q, v, q_ref, v_ref, a_ref, work.shape[1])
+    if status:
+        return status
+    for i in range(q.size):
+        de = v_ref[i] - v[i]
+        s = constants[0, i] * (q_ref[i] - q[i]) + de
+        half_s = s * 0.5
+        work[0, i] = s
+        work[1, i] = constants[0, i] * de + a_ref[i]
+        work[2, i] = v[i] + half_s
+        work[3, i] = half_s
+    return 0
+
+
+@kernel
+def _adapt(
+    Y_adapted: FloatArray,
+    work: FloatArray,
+    joint_constants: FloatArray,
+    parameter_rows: FloatArray,
+    step_matrix: FloatArray,
+    gamma_is_matrix: bool,
+    leakage: float,
+    bounded: bool,
+    estimate: FloatArray,
+    history: FloatArray,
+    row: int,
+    tau: FloatArray,
+) -> None:
+    """What every parameter map shares: ``tau += Y_a θ̂ + K_D s``, ``θ̂`` into ``history[row]``
+    (``row ≥ 0``), then ``θ̂ ← clip(θ̂ + h Γ (Y_aᵀ s − σ (θ̂ − θ̂(0))))`` in place."""
+    n, p = Y_adapted.shape
+    for i in range(n):
+        t = 0.0
+        for k in range(p):
+            t += Y_adapted[i, k] * estimate[k]
+        tau[i] += t
+        tau[i] += joint_constants[1, i] * work[0, i]
+    if row >= 0:
+        for k in range(p):  # a loop: the slice assignment takes Numba seconds to compile
+            history[row, k] = estimate[k]
+    gradient = parameter_rows[4]
+    for k in range(p):
+        g = 0.0
+        for i in range(n):
+            g += work[0, i] * Y_adapted[i, k]
+        if leakage != 0.0:
+            g -= leakage * (estimate[k] - parameter_rows[0, k])
+        gradient[k] = g
+    for k in range(p):
+        if gamma_is_matrix:
+            step = 0.0
+            for m in range(p):
+                step += step_matrix[k, m] * gradient[m]
+        else:
+            step = parameter_rows[3, k] * gradient[k]
+        value = estimate[k] + step
+        if bounded:
+            value = np.minimum(np.maximum(value, parameter_rows[1, k]), parameter_rows[2, k])
+        estimate[k] = value
+
+
+@kernel
+def _adapt_payload(
+    tau: FloatArray,
+    tau_free: FloatArray,
+    B: FloatArray,
+    B_free: FloatArray,
+    J: FloatArray,
+    work: FloatArray,
+    joint_constants: FloatArray,
+    parameter_rows: FloatArray,
+    step_matrix: FloatArray,
+    gamma_is_matrix: bool,
+    leakage: float,
+    bounded: bool,
+    estimate: FloatArray,
+    history: FloatArray,
+    row: int,
+    Y_adapted: FloatArray,
+) -> None:
+    """PAYLOAD's tick after its Pinocchio calls: ``tau ← tau − tau_free`` (the nominal
+    ``Y π₀ + armature ⊙ q̈_r``), ``Y_a = Jᵀ (B − B_free)``, then :func:`_adapt`."""
+    n = tau.size
+    for i in range(n):
+        tau[i] -= tau_free[i]
+        for k in range(Y_adapted.shape[1]):
+            y = 0.0
+            for r in range(6):
+                y += J[r, i] * (B[r, k] - B_free[r, k])
+            Y_adapted[i, k] = y
+    _adapt(Y_adapted, work, joint_constants, parameter_rows, step_matrix,
+           gamma_is_matrix, leakage, bounded, estimate, history, row, tau)  # fmt: skip
+
+
+@kernel
+def _adapt_general(
+    Y: FloatArray,
+    identity: bool,
+    basis: FloatArray,
+    offset: FloatArray,
+    work: FloatArray,
+    joint_constants: FloatArray,
+    parameter_rows: FloatArray,
+    step_matrix: FloatArray,
+    gamma_is_matrix: bool,
+    leakage: float,
+    bounded: bool,
+    estimate: FloatArray,
+    history: FloatArray,
+    row: int,
+    Y_adapted: FloatArray,
+    tau: FloatArray,
+) -> None:
+    """Any other map's tick after its regressor ``Y``: ``tau = Y π₀ + armature ⊙ q̈_r``,
+    ``Y_a = Y`` (ALL) or ``Y S``, then :func:`_adapt`."""
+    n, columns = Y.shape
+    for i in range(n):
+        t = 0.0
+        for c in range(columns):
+            t += Y[i, c] * offset[c]
+        tau[i] = t + joint_constants[2, i] * work[1, i]
+    if identity:
+        _adapt(Y, work, joint_constants, parameter_rows, step_matrix, gamma_is_matrix,
+               leakage, bounded, estimate, history, row, tau)  # fmt: skip
+        return
+    p = basis.shape[1]
+    for i in range(n):
+        for k in range(p):
+            y = 0.0
+            for c in range(columns):
+                y += Y[i, c] * basis[c, k]
+            Y_adapted[i, k] = y
+    _adapt(Y_adapted, work, joint_constants, parameter_rows, step_matrix,
+           gamma_is_matrix, leakage, bounded, estimate, history, row, tau)  # fmt: skip
 
 
 def _bounds(

@@ -2,12 +2,21 @@
 
 from __future__ import annotations
 
+import numpy as np
 import pinocchio as pin
 
 from roboctl._validation import check_state
 from roboctl.controllers.controller import Capability
 from roboctl.controllers.gains import PDGains
-from roboctl.controllers.joint.pd_gravity import FrictionVelocity, _checked_friction
+from roboctl.controllers.joint.pd_gravity import (
+    _NO_FRICTION,
+    _OTHER_FRICTION,
+    FrictionVelocity,
+    _checked_friction,
+    _outer_loop,
+    _pd_constants,
+    _size_error,
+)
 from roboctl.controllers.references import joint_reference
 from roboctl.models.friction import JointFriction
 from roboctl.models.robot_model import RobotModel
@@ -47,11 +56,19 @@ class ComputedTorqueController:
     ) -> None:
         self.model = model
         self.gains = gains.for_dof(model.dof)
-        self._kp = self.gains.kp
-        self._kd = self.gains.kd
         self.friction = _checked_friction(model, friction, friction_velocity)
         self.friction_velocity = friction_velocity
-        self._friction_on_reference = friction_velocity is FrictionVelocity.REFERENCE
+        self._constants, self._friction_mode = _pd_constants(
+            self.gains, friction, friction_velocity
+        )
+        # A friction law the kernel cannot fuse is evaluated by its own ``torque`` after it.
+        self._unfused_friction = friction if self._friction_mode == _OTHER_FRICTION else None
+        self._fused_friction = self._friction_mode not in (_NO_FRICTION, _OTHER_FRICTION)
+        self._on_reference = friction_velocity is FrictionVelocity.REFERENCE
+        # The kernel's outputs, rows [q̈ of the outer loop, fused friction torque]; the rows
+        # are views made once, so a tick passes them to Pinocchio and NumPy without slicing.
+        self._work = np.zeros((2, model.dof))
+        self._acceleration, self._friction_torque = self._work
         # The law's own Pinocchio workspace, called directly on the hot path: the model's
         # per-call argument checks and copies cost as much as the dynamics on a 7-joint arm
         # (the state is checked at reset, and the engine checks every layer's joints before
@@ -79,10 +96,11 @@ class ComputedTorqueController:
         """Joint torques [N·m]; MissingJointReference for anything but a JointReference."""
         ref = joint_reference(ref, "ComputedTorqueController")
         q, v = state.q, state.v
-        a = self._kp * (ref.q - q)
-        a += self._kd * (ref.v - v)
-        a += ref.a
-        tau = pin.rnea(self._pin_model, self._data, q, v, a)  # a fresh array
-        if self.friction is not None:
-            tau += self.friction.torque(ref.v if self._friction_on_reference else v)
+        if _outer_loop(self._constants, q, v, ref.q, ref.v, ref.a, self._friction_mode, self._work):
+            raise _size_error("ComputedTorqueController", self.model.dof, q, v, *ref[1:])
+        tau = pin.rnea(self._pin_model, self._data, q, v, self._acceleration)  # a fresh array
+        if self._fused_friction:
+            tau += self._friction_torque
+        elif self._unfused_friction is not None:
+            tau += self._unfused_friction.torque(ref.v if self._on_reference else v)
         return TorqueCommand(tau)

@@ -327,6 +327,15 @@ class HInfinityController:
         )  # fmt: skip
 
     @property
+    def step_matrix(self) -> FloatArray:
+        """The discretised loop of every joint as one matrix [-]: ``[x⁺; u] = S [x; e; ė]``
+        with the states of joint ``i`` in rows ``i·order … (i+1)·order`` (read-only; the
+        batched law runs the same matrix)."""
+        view = self._step.view()
+        view.flags.writeable = False
+        return view
+
+    @property
     def dof(self) -> int:
         """Number of joints."""
         return self.model.dof

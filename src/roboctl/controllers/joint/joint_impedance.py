@@ -5,6 +5,10 @@ from __future__ import annotations
 import enum
 from dataclasses import dataclass
 
+import numpy as np
+import pinocchio as pin
+
+from roboctl._numba import kernel
 from roboctl._validation import ArrayLike, check_state
 from roboctl.controllers.controller import Capability
 from roboctl.controllers.gains import (
@@ -15,6 +19,7 @@ from roboctl.controllers.gains import (
     _positive_number,
 )
 from roboctl.controllers.joint._polarised import PolarisedDynamics
+from roboctl.controllers.joint.pd_gravity import _check_sizes, _size_error
 from roboctl.controllers.references import joint_reference
 from roboctl.models.robot_model import RobotModel
 from roboctl.types import FloatArray, Reference, RobotState, TorqueCommand
@@ -120,9 +125,16 @@ class JointImpedanceController:
         self.gains = gains.for_dof(model.dof)
         self.feedforward = feedforward
         self._K = self.gains.stiffness
-        self._D = self.gains.damping
         self._pd_plus = feedforward is JointImpedanceFeedforward.PD_PLUS
         self._dynamics = PolarisedDynamics(model)
+        # The gravity-only form's Pinocchio workspace, called directly on the hot path.
+        self._pin_model = model.pinocchio_model
+        self._data = self._pin_model.createData()
+        # Rows [K, D], and the kernel's outputs [½ (q̇ + q̇_d), −½ ė, spring–damper torque]
+        # as views made once: a tick's kernel call passes two arrays for four.
+        self._constants = np.array([self.gains.stiffness, self.gains.damping])
+        self._work = np.zeros((3, model.dof))
+        self._half_sum, self._half_difference, self._spring = self._work
 
     @property
     def dof(self) -> int:
@@ -136,17 +148,16 @@ class JointImpedanceController:
     def compute(self, state: RobotState, ref: Reference) -> TorqueCommand:
         """Joint torques [N·m]; MissingJointReference for anything but a JointReference."""
         ref = joint_reference(ref, "JointImpedanceController")
-        q, v = state.q, state.v
-        tau = self._K * (ref.q - q)
-        de = ref.v - v
-        tau += self._D * de
+        q = state.q
+        if _impedance_terms(self._constants, q, state.v, ref.q, ref.v, ref.a, self._work):
+            raise _size_error("JointImpedanceController", self.model.dof, q, state.v, *ref[1:])
         if self._pd_plus:
             # M q̈_d + C(q, q̇) q̇_d + g in two RNEA passes, x₋ = −½ ė and x₊ = x₋ + q̇_d
             # = ½ (q̇ + q̇_d) (see PolarisedDynamics): no M, C or g formed.
-            half_difference = de * -0.5
-            tau += self._dynamics.torque(q, half_difference + ref.v, half_difference, ref.a)
+            tau = self._dynamics.torque(q, self._half_sum, self._half_difference, ref.a)
         else:
-            tau += self.model.gravity(q)
+            tau = pin.computeGeneralizedGravity(self._pin_model, self._data, q)  # a fresh array
+        tau += self._spring
         return TorqueCommand(tau)
 
     def lyapunov(self, state: RobotState, ref: Reference) -> float:
@@ -156,3 +167,29 @@ class JointImpedanceController:
         e_dot = state.v - ref.v
         M = self.model.mass_matrix(state.q)
         return float(0.5 * e_dot @ M @ e_dot + 0.5 * e @ (self._K * e))
+
+
+@kernel
+def _impedance_terms(
+    constants: FloatArray,
+    q: FloatArray,
+    v: FloatArray,
+    q_ref: FloatArray,
+    v_ref: FloatArray,
+    a_ref: FloatArray,
+    work: FloatArray,
+) -> int:
+    """``work`` rows ``[x₊, x₋, K e + D ė]`` with ``ė = v_ref − v``, ``x₋ = −½ ė`` and
+    ``x₊ = x₋ + v_ref`` (constants rows ``[K, D]``): one compiled call for the NumPy code's
+    six, in its order of operations. Returns 0, or as
+    :func:`~roboctl.controllers.joint.pd_gravity._check_sizes` (``a_ref`` is only checked)."""
+    status = _check_sizes(q, v, q_ref, v_ref, a_ref, work.shape[1])
+    if status:
+        return status
+    for i in range(q.size):
+        de = v_ref[i] - v[i]
+        half_difference = de * -0.5
+        work[0, i] = half_difference + v_ref[i]
+        work[1, i] = half_difference
+        work[2, i] = constants[0, i] * (q_ref[i] - q[i]) + constants[1, i] * de
+    return 0

@@ -8,6 +8,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
+from roboctl._numba import kernel
 from roboctl._validation import check_state, positive_period
 from roboctl.controllers.controller import Capability
 from roboctl.controllers.gains import (
@@ -17,6 +18,7 @@ from roboctl.controllers.gains import (
     _matching_sizes,
     _positive_number,
 )
+from roboctl.controllers.joint.pd_gravity import _size_error
 from roboctl.controllers.references import joint_reference
 from roboctl.errors import InvalidGains
 from roboctl.models.robot_model import RobotModel
@@ -154,25 +156,22 @@ class PIDController:
         self.control_period = period
         self.anti_windup = anti_windup
         dt = self.control_period
-        self._kp = self.gains.kp
-        self._kd = self.gains.kd
-        self._ki_dt = self.gains.ki * dt
         # A joint without integral action (Ki = 0, PD) has no integrator to bleed: tracking it
         # would leave a stray offset behind after a saturation.
-        self._kt_dt = np.where(self.gains.ki > 0, self.gains.tracking_gain * dt, 0.0)
+        kt_dt = np.where(self.gains.ki > 0, self.gains.tracking_gain * dt, 0.0)
         tf = self.gains.derivative_time_constant
         # Exact discretisation of Tf q̇_f' = q̇ − q̇_f over one period; Tf = 0 gives α = 1.
         # (exact for a velocity held over the period, as the plant's sample is).
-        self._alpha = np.where(tf > 0, -np.expm1(-dt / np.where(tf > 0, tf, 1.0)), 1.0)
-        self._tau_max = model.limits.torque_max.copy()
-        self._tau_min = -self._tau_max
-        self._integral = np.zeros(model.dof)
-        self._v_filtered = np.zeros(model.dof)
-        self._integrate = {
-            AntiWindup.NONE: self._integrate_always,
-            AntiWindup.CLAMPING: self._integrate_conditionally,
-            AntiWindup.BACK_CALCULATION: self._integrate_with_tracking,
-        }[anti_windup]
+        alpha = np.where(tf > 0, -np.expm1(-dt / np.where(tf > 0, tf, 1.0)), 1.0)
+        tau_max = model.limits.torque_max
+        # One constants array, rows [Kp, Kd, Ki dt, Kt dt, α, −τ_max, τ_max], and one memory
+        # array, rows [I, q̇_f]: a tick is one kernel call of five arrays (each array argument
+        # costs ≈ 0.1 µs in Numba's dispatch) for the NumPy code's ten calls.
+        self._constants = np.array(
+            [self.gains.kp, self.gains.kd, self.gains.ki * dt, kt_dt, alpha, -tau_max, tau_max]
+        )
+        self._memory = np.zeros((2, model.dof))
+        self._anti_windup_mode = _ANTI_WINDUP_MODES[anti_windup]
 
     @property
     def dof(self) -> int:
@@ -182,40 +181,66 @@ class PIDController:
     @property
     def integral(self) -> FloatArray:
         """The integral term ``I`` [N·m] (a copy)."""
-        return self._integral.copy()
+        integral: FloatArray = self._memory[0].copy()
+        return integral
 
     def reset(self, state: RobotState) -> None:
         """Zero the integral and start the velocity filter at ``state.v`` (no transient)."""
         check_state("PIDController", state, self.model.dof)
-        self._integral = np.zeros(self.model.dof)
-        self._v_filtered = np.array(state.v, dtype=float)
+        self._memory[0] = 0.0
+        self._memory[1] = state.v
 
     def compute(self, state: RobotState, ref: Reference) -> TorqueCommand:
         """Joint torques [N·m], saturated at the torque limits; MissingJointReference for
         anything but a JointReference."""
         ref = joint_reference(ref, "PIDController")
-        e = ref.q - state.q
-        v_f = self._v_filtered
-        v_f += self._alpha * (state.v - v_f)
-        u = self._kp * e
-        u += self._integral
-        u -= self._kd * v_f
-        tau = np.minimum(np.maximum(u, self._tau_min), self._tau_max)
-        self._integrate(e, u, tau)
+        tau: FloatArray = _empty(self._memory.shape[1])
+        q, v, mode = state.q, state.v, self._anti_windup_mode
+        if _pid_tick(self._constants, q, v, ref.q, mode, self._memory, tau):
+            raise _size_error("PIDController", tau.size, q, v, ref.q)
         return TorqueCommand(tau)
 
-    # The integral updates, one per AntiWindup variant, chosen once at construction.
 
-    def _integrate_always(self, e: FloatArray, u: FloatArray, tau: FloatArray) -> None:
-        self._integral += self._ki_dt * e
+_empty = np.empty  # a module global: one attribute lookup less per call on the hot path
+#: The kernel's code for each AntiWindup variant.
+_ANTI_WINDUP_MODES = {AntiWindup.NONE: 0, AntiWindup.CLAMPING: 1, AntiWindup.BACK_CALCULATION: 2}
 
-    def _integrate_conditionally(self, e: FloatArray, u: FloatArray, tau: FloatArray) -> None:
-        increment = self._ki_dt * e
-        # Frozen where saturated and the increment has the output's sign (Ki ≥ 0, so e's).
-        increment[(u != tau) & (e * u > 0)] = 0.0
-        self._integral += increment
 
-    def _integrate_with_tracking(self, e: FloatArray, u: FloatArray, tau: FloatArray) -> None:
-        increment = self._ki_dt * e
-        increment += self._kt_dt * (tau - u)
-        self._integral += increment
+@kernel
+def _pid_tick(
+    constants: FloatArray,
+    q: FloatArray,
+    v: FloatArray,
+    q_ref: FloatArray,
+    anti_windup: int,
+    memory: FloatArray,
+    tau: FloatArray,
+) -> int:
+    """One PID tick in place: filter ``q̇`` into ``memory[1]``, ``tau = sat(Kp e + I − Kd q̇_f)``,
+    then the integral ``memory[0]`` by the ``anti_windup`` code (0 always, 1 conditional, 2
+    back-calculation); constants rows as ``PIDController._constants``, in the NumPy code's
+    order of operations. Returns 0, or the 1-based position of the first of ``q, v, q_ref`` of
+    another length than ``tau`` (then nothing is written)."""
+    n = tau.size
+    if q.size != n:
+        return 1
+    if v.size != n:
+        return 2
+    if q_ref.size != n:
+        return 3
+    for i in range(n):
+        e = q_ref[i] - q[i]
+        v_f = memory[1, i] + constants[4, i] * (v[i] - memory[1, i])
+        memory[1, i] = v_f
+        u = constants[0, i] * e + memory[0, i] - constants[1, i] * v_f
+        saturated = np.minimum(np.maximum(u, constants[5, i]), constants[6, i])
+        tau[i] = saturated
+        increment = constants[2, i] * e
+        if anti_windup == 1:
+            # Frozen where saturated and the increment has the output's sign (Ki ≥ 0, so e's).
+            if u != saturated and e * u > 0:
+                increment = 0.0
+        elif anti_windup == 2:
+            increment += constants[3, i] * (saturated - u)
+        memory[0, i] += increment
+    return 0

@@ -9,6 +9,7 @@ from dataclasses import dataclass
 import numpy as np
 import pinocchio as pin
 
+from roboctl._numba import kernel
 from roboctl._validation import ArrayLike, check_state
 from roboctl.controllers.controller import Capability
 from roboctl.controllers.gains import (
@@ -21,6 +22,7 @@ from roboctl.controllers.gains import (
     _positive_number,
 )
 from roboctl.controllers.joint.model_error_bound import model_error_bound
+from roboctl.controllers.joint.pd_gravity import _check_sizes, _size_error
 from roboctl.controllers.references import joint_reference
 from roboctl.errors import InvalidGains
 from roboctl.models.robot_model import RobotModel
@@ -250,9 +252,14 @@ class SlidingModeController:
         self.gains = gains.for_dof(model.dof)
         self.switching = switching
         self._lambda = self.gains.bandwidth
-        self._K = self.gains.switching_gain
-        self._inverse_layer = 1.0 / self.gains.boundary_layer
         self._saturate = switching is SwitchingFunction.SATURATION
+        # One constants array, rows [λ, K, 1/φ], and one work array, rows [q̈_ref + λ ė,
+        # K switch(s)], so that a tick's kernel call passes two arrays for five (each array
+        # argument costs ≈ 0.1 µs in Numba's dispatch); the rows are views made once.
+        g = self.gains
+        self._constants = np.array([g.bandwidth, g.switching_gain, 1.0 / g.boundary_layer])
+        self._work = np.zeros((2, model.dof))
+        self._acceleration, self._switching_torque = self._work
         # The law's own Pinocchio workspace, called directly on the hot path: the model's
         # per-call argument checks and copies cost as much as the dynamics on a 7-joint arm
         # (the state is checked at reset, and the engine checks every layer's joints before
@@ -279,15 +286,36 @@ class SlidingModeController:
         """Joint torques [N·m]; MissingJointReference for anything but a JointReference."""
         ref = joint_reference(ref, "SlidingModeController")
         q, v = state.q, state.v
-        de = ref.v - v
-        lambda_de = self._lambda * de
-        s = self._lambda * (ref.q - q)
-        s += de
-        lambda_de += ref.a
-        tau = pin.rnea(self._pin_model, self._data, q, v, lambda_de)  # a fresh array
-        if self._saturate:
-            s *= self._inverse_layer
-            tau += self._K * np.minimum(np.maximum(s, -1.0), 1.0)
-        else:
-            tau += self._K * np.sign(s)
+        if _surface_terms(self._constants, q, v, ref.q, ref.v, ref.a, self._saturate, self._work):
+            raise _size_error("SlidingModeController", self.model.dof, q, v, *ref[1:])
+        tau = pin.rnea(self._pin_model, self._data, q, v, self._acceleration)  # a fresh array
+        tau += self._switching_torque
         return TorqueCommand(tau)
+
+
+@kernel
+def _surface_terms(
+    constants: FloatArray,
+    q: FloatArray,
+    v: FloatArray,
+    q_ref: FloatArray,
+    v_ref: FloatArray,
+    a_ref: FloatArray,
+    saturate: bool,
+    work: FloatArray,
+) -> int:
+    """``work[0] = q̈_ref + λ ė`` and ``work[1] = K switch(s)``, ``s = λ e + ė``, constants
+    rows ``[λ, K, 1/φ]``: one compiled call for the NumPy code's eight, in its order of
+    operations, with NumPy's ``maximum``, ``minimum`` and ``sign`` (NaN in, NaN out). Returns
+    0, or as :func:`~roboctl.controllers.joint.pd_gravity._check_sizes`."""
+    status = _check_sizes(q, v, q_ref, v_ref, a_ref, work.shape[1])
+    if status:
+        return status
+    for i in range(q.size):
+        de = v_ref[i] - v[i]
+        work[0, i] = constants[0, i] * de + a_ref[i]
+        s = constants[0, i] * (q_ref[i] - q[i]) + de
+        # sat(s/φ) or sign(s)
+        layer = np.minimum(np.maximum(s * constants[2, i], -1.0), 1.0)
+        work[1, i] = constants[1, i] * (layer if saturate else np.sign(s))
+    return 0

@@ -10,6 +10,7 @@ import pinocchio as pin
 import scipy.linalg
 
 from roboctl.controllers.gains import _positive_number
+from roboctl.controllers.task_space._kernels import admittance_motion, admittance_step
 from roboctl.controllers.task_space.target_impedance import TargetImpedance, _validate_target
 from roboctl.controllers.task_space.task_axes import TaskAxes, check_task_axes, task_block
 from roboctl.models.robot_model import RobotModel
@@ -92,7 +93,7 @@ class AdmittanceShaper:
         self._rows = axes.rows
         self._orientation = axes.has_orientation
         k = self._count = axes.count
-        M_inv = np.linalg.inv(task_block(gains.inertia, axes))
+        M_inv = np.asarray(np.linalg.inv(task_block(gains.inertia, axes)), float)
         self._M_inv_K = M_inv @ task_block(gains.stiffness, axes)
         self._M_inv_D = M_inv @ task_block(gains.damping, axes)
         self._M_inv = M_inv
@@ -104,14 +105,17 @@ class AdmittanceShaper:
         transition = scipy.linalg.expm(augmented * self.control_period)
         self._A_d = np.ascontiguousarray(transition[: 2 * k, : 2 * k])
         self._B_d = np.ascontiguousarray(transition[: 2 * k, 2 * k :])
+        # The state [e; ė] and ë, updated in place by the compiled step.
         self._z = np.zeros(2 * k)
         self._e_ddot = np.zeros(k)
+        self._scratch = np.zeros(2 * k)
+        self._rotation = np.zeros((3, 3))  # R_c before pin.SE3 copies it
         self._started = False
 
     def reset(self) -> None:
         """Start again on the desired reference (zero deviation, at rest)."""
-        self._z = np.zeros(2 * self._count)
-        self._e_ddot = np.zeros(self._count)
+        self._z[:] = 0.0
+        self._e_ddot[:] = 0.0
         self._started = False
 
     @property
@@ -142,40 +146,24 @@ class AdmittanceShaper:
         if not self._started:
             self._started = True
             return reference
-        if not self._orientation:
-            return self._update_position(reference, wrench[:3])
-        z = self._A_d @ self._z + self._B_d @ wrench
-        self._z = z
-        e, e_dot = z[:6], z[6:]
-        e_ddot = self._M_inv @ wrench - self._M_inv_K @ e - self._M_inv_D @ e_dot
-        self._e_ddot = e_ddot
-        phi = e[3:]
+        z, e_ddot = self._z, self._e_ddot
+        admittance_step(self._A_d, self._B_d, self._M_inv, self._M_inv_K, self._M_inv_D,
+                        wrench, z, e_ddot, self._scratch)  # fmt: skip
+        desired = reference.pose
+        if not self._orientation:  # position only: the desired orientation and angular motion
+            e, e_dot = z[:3], z[3:]
+            pose = pin.SE3(desired.rotation, desired.translation + e)
+            twist = np.array(reference.twist, dtype=float)
+            twist[:3] += e_dot
+            acceleration = np.array(reference.acceleration, dtype=float)
+            acceleration[:3] += e_ddot
+            return reference._replace(pose=pose, twist=twist, acceleration=acceleration)
+        phi = z[3:6]
         E = pin.exp3(phi)
         J_left = pin.Jexp3(phi).T  # left Jacobian of SO(3): J_l(φ) = J_r(φ)ᵀ
-        pose = pin.SE3(E @ reference.pose.rotation, reference.pose.translation + e[:3])
-        omega_d = E @ reference.twist[3:]
-        spin = J_left @ e_dot[3:]
-        twist = np.empty(6)
-        twist[:3] = reference.twist[:3] + e_dot[:3]
-        twist[3:] = omega_d + spin
-        acceleration = np.empty(6)
-        acceleration[:3] = reference.acceleration[:3] + e_ddot[:3]
-        acceleration[3:] = (
-            E @ reference.acceleration[3:] + J_left @ e_ddot[3:] + np.cross(spin, omega_d)
-        )
-        return reference._replace(pose=pose, twist=twist, acceleration=acceleration)
-
-    def _update_position(self, reference: ToolReference, force: FloatArray) -> ToolReference:
-        """:meth:`update` of a position-only admittance: the linear deviation under ``force``
-        [N], the desired orientation and angular motion unchanged."""
-        z = self._A_d @ self._z + self._B_d @ force
-        self._z = z
-        e, e_dot = z[:3], z[3:]
-        e_ddot = self._M_inv @ force - self._M_inv_K @ e - self._M_inv_D @ e_dot
-        self._e_ddot = e_ddot
-        pose = pin.SE3(reference.pose.rotation, reference.pose.translation + e)
-        twist = np.array(reference.twist, dtype=float)
-        twist[:3] += e_dot
-        acceleration = np.array(reference.acceleration, dtype=float)
-        acceleration[:3] += e_ddot
+        twist, acceleration = np.empty(6), np.empty(6)  # fresh: references are values
+        R = self._rotation
+        admittance_motion(E, J_left, desired.rotation, reference.twist, reference.acceleration,
+                          z[6:], e_ddot, R, twist, acceleration)  # fmt: skip
+        pose = pin.SE3(R, desired.translation + z[:3])
         return reference._replace(pose=pose, twist=twist, acceleration=acceleration)

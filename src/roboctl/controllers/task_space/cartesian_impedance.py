@@ -19,6 +19,7 @@ from roboctl.controllers.gains import (
 )
 from roboctl.controllers.references import task_reference
 from roboctl.controllers.task_space._gains import critical_damping, task_matrix
+from roboctl.controllers.task_space._kernels import cartesian_impedance_torque, workspace
 from roboctl.controllers.task_space.task_axes import TaskAxes, check_task_axes, task_block
 from roboctl.controllers.task_space.task_frame import TaskFrame
 from roboctl.models.robot_model import RobotModel
@@ -180,9 +181,10 @@ class CartesianImpedanceController:
     ``p − p_d = K⁻¹ F`` under an external force ``F``. An arm with fewer than six joints needs
     this: its 6-D ``J M⁻¹ Jᵀ`` is singular everywhere.
 
-    One kinematics pass, one RNEA (gravity, or ``C q̇ + g``) and, for the posture term only,
-    one ``M⁻¹`` (Pinocchio's ``computeMinverse``) and a Cholesky solve with ``Λ⁻¹`` per tick,
-    on the controller's own Pinocchio workspace (:class:`TaskFrame`).
+    Per tick: one kinematics pass, one RNEA (gravity, or ``C q̇ + g``) and, for the posture
+    term only, one CRBA (``M``), on the controller's own Pinocchio workspace
+    (:class:`TaskFrame`); then one compiled kernel does the rest (pose error, Cholesky
+    factors of ``M`` and ``Λ⁻¹``, the torque).
 
     Args:
         model: The robot model (its tool frame is the task frame).
@@ -216,7 +218,6 @@ class CartesianImpedanceController:
         self.singular_threshold = _positive_number("singular_threshold", singular_threshold)
         self.max_damping = _positive_number("max_damping", max_damping)
         self.axes = check_task_axes(axes)
-        self._rows = axes.rows
         self._orientation = axes.has_orientation
         self._K = task_block(self.gains.stiffness, axes)
         self._D = task_block(self.gains.damping, axes)
@@ -232,7 +233,8 @@ class CartesianImpedanceController:
         )
         # [K D] acting on [x_d − x; ẋ_d − ẋ]: the spring–damper wrench in one product.
         self._spring_damper = np.hstack([self._K, self._D])
-        self._error = np.empty(2 * axes.count)
+        self._work = workspace(model.dof)
+        self._no_inertia = np.zeros((model.dof, model.dof))  # M when it is not needed
 
     @property
     def dof(self) -> int:
@@ -251,29 +253,18 @@ class CartesianImpedanceController:
         q, v = state.q, state.v
         frame = self._frame
         model, data = frame.pinocchio_model, frame.data
+        # Fresh arrays from Pinocchio: τ starts as the bias the kernel adds to.
         if self._with_coriolis:
-            tau = pin.nonLinearEffects(model, data, q, v)  # a fresh array
+            tau = pin.nonLinearEffects(model, data, q, v)
         else:
             tau = pin.computeGeneralizedGravity(model, data, q)
-        pose, J = frame.kinematics(q)  # J: the task's rows
-        twist = task.twist
-        k = frame.count
-        error = self._error  # [x_d − x; ẋ_d − ẋ]
-        error[:3] = task.pose.translation - pose.translation
-        if self._orientation:
-            error[3:6] = pin.log3(np.dot(task.pose.rotation, pose.rotation.T))
-        else:  # the selected rows, as views: the full task pays nothing for the option
-            twist = twist[self._rows]
-        # np.dot rather than @ throughout: on 6×7 operands its dispatch costs a third less.
-        np.subtract(twist, np.dot(J, v), out=error[k:])
-        wrench = np.dot(self._spring_damper, error)
-        if self._nullspace:
-            # N τ₀ = τ₀ − Jᵀ Λ J M⁻¹ τ₀ (= (I − Jᵀ J̄ᵀ) τ₀), Λ damped near singularities so
-            # the result stays bounded by about 2 |τ₀| there; its Jᵀ term joins the spring's.
-            tau0 = self._kn * (task.posture - q)
-            tau0 -= self._dn * v
-            Lambda_inv, J_M_inv = frame.mass_projections(q, J)
-            wrench -= frame.lambda_times(Lambda_inv, np.dot(J_M_inv, tau0))
-            tau += tau0
-        tau += np.dot(wrench, J)  # Jᵀ wrench
+        nullspace = self._nullspace
+        # CRBA's M (upper triangle): the kernel factors it, cheaper than computeMinverse.
+        M = pin.crba(model, data, q) if nullspace else self._no_inertia
+        H, J_world = frame.kinematics_terms(q)  # last: the calls above may reuse data.J
+        cartesian_impedance_torque(
+            tau, J_world, frame.support, frame.count, H, task.pose.homogeneous, task.twist,
+            self._spring_damper, self._orientation, nullspace, M, task.posture, q, v,
+            self._kn, self._dn, self.singular_threshold, self.max_damping, self._work,
+        )  # fmt: skip
         return TorqueCommand(tau)

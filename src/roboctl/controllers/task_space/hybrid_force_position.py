@@ -7,11 +7,17 @@ from dataclasses import dataclass
 
 import numpy as np
 import pinocchio as pin
-from scipy.linalg.lapack import dposv
 
 from roboctl.controllers.controller import Capability
 from roboctl.controllers.gains import _positive_number
 from roboctl.controllers.references import task_reference
+from roboctl.controllers.task_space._kernels import (
+    HYBRID_GAINS,
+    HYBRID_INTEGRAL,
+    HYBRID_SEEDED,
+    hybrid_torque,
+    workspace,
+)
 from roboctl.controllers.task_space.missing_contact_target import MissingContactTarget
 from roboctl.controllers.task_space.task_axes import TaskAxes, check_task_axes
 from roboctl.controllers.task_space.task_frame import TaskFrame
@@ -19,8 +25,9 @@ from roboctl.errors import InvalidGains, NonFiniteValue, RoboctlError
 from roboctl.models.robot_model import RobotModel
 from roboctl.types import FloatArray, Reference, RobotState, TorqueCommand
 
-_WORLD_ALIGNED = pin.ReferenceFrame.LOCAL_WORLD_ALIGNED
 _LAW = "HybridForcePositionController"
+#: λ² [m²] of the posture projection's ``(J Jᵀ + λ² I)⁻¹``: keeps it bounded at singularities.
+_REGULARISER = 1e-4
 
 
 @dataclass(frozen=True, kw_only=True)
@@ -144,15 +151,19 @@ class HybridForcePositionController:
         self.gains = gains
         self.control_period = _positive_number("control_period", control_period)
         self.axes = check_task_axes(axes)
-        self._rows = axes.rows
         self._orientation = axes.has_orientation
-        self._regulariser = 1e-4 * np.eye(axes.count)  # λ² I of the posture projection
         self._frame = TaskFrame(model, self.axes)
-        self._wrench = np.empty(6)  # [force; moment] of the full task
-        self._integral = 0.0
-        self._filtered_force: FloatArray | None = None
-        self._filter_gain = self.control_period / (self.control_period + gains.force_filter_time)
+        filter_gain = self.control_period / (self.control_period + gains.force_filter_time)
+        # The kernel's gains, in HYBRID_GAINS order, then the period, the filter's gain and
+        # the posture projection's λ² [m²].
+        self._gains = np.array(
+            [getattr(gains, name) for name in HYBRID_GAINS]
+            + [self.control_period, filter_gain, _REGULARISER]
+        )
+        # The force loop's memory: filtered force (3,) [N], integral z [N], seeded flag.
+        self._memory = np.zeros(5)
         self._posture = gains.null_space_stiffness > 0 or gains.null_space_damping > 0
+        self._work = workspace(model.dof)
         # The contact normal last seen (the reference's array, for the identity check), its
         # values, the unit normal and the position selection I − n nᵀ built from it.
         self._normal_seen: FloatArray | None = None
@@ -168,14 +179,14 @@ class HybridForcePositionController:
     @property
     def force_integral(self) -> float:
         """Current integral state ``z`` of the force loop [N]."""
-        return self._integral
+        return float(self._memory[HYBRID_INTEGRAL])
 
     def reset(self, state: RobotState) -> None:
         """Clear the force integral; check the state fits the model."""
         self.model.check_q(state.q)
         self.model.check_v(state.v)
-        self._integral = 0.0
-        self._filtered_force = None
+        self._memory[HYBRID_INTEGRAL] = 0.0
+        self._memory[HYBRID_SEEDED] = 0.0  # the filter starts from the next measurement
 
     def compute(self, state: RobotState, ref: Reference) -> TorqueCommand:
         """Joint torques [N·m] from the task reference ``ref`` (pose, posture and contact
@@ -197,69 +208,20 @@ class HybridForcePositionController:
             )
         if normal is not self._normal_seen:
             self._set_normal(normal)
-        n = self._normal
-        target_force = float(np.dot(desired[:3], n))
+        frame, q, v = self._frame, state.q, state.v
+        tau = pin.computeGeneralizedGravity(frame.pinocchio_model, frame.data, q)  # fresh
+        H, J_world = frame.kinematics_terms(q)
+        target_force = hybrid_torque(
+            tau, J_world, frame.support, frame.count, H, task.pose.homogeneous, task.twist,
+            task.posture, q, v, wrench, desired, self._normal, self._position_selection,
+            self._gains, self._memory, self._orientation, self._posture, self._work,
+        )  # fmt: skip
         if not target_force >= 0.0:
             raise RoboctlError(
                 f"{_LAW} presses on a surface: the reference's normal force wrench · normal must "
                 f"be ≥ 0 N, got {target_force:.6g} N; the wrench is what the surface exerts on "
                 "the tool, so pressing on a +z table is a positive wrench[2]"
             )
-        g = self.gains
-        frame, q, v = self._frame, state.q, state.v
-        gravity = pin.computeGeneralizedGravity(frame.pinocchio_model, frame.data, q)
-        pose, J = frame.kinematics(q)  # J: the task's rows
-        # np.dot rather than @ throughout: on these sizes its dispatch costs a third less.
-        twist = np.dot(J, v)
-
-        # Force loop along n: PI on the low-passed force, output saturated (anti-windup by
-        # clamping the integral).
-        if self._filtered_force is None:
-            self._filtered_force = np.array(wrench[:3], dtype=float)
-        self._filtered_force += self._filter_gain * (wrench[:3] - self._filtered_force)
-        contact_force = self._filtered_force
-        force_error = target_force - float(np.dot(contact_force, n))
-        unsaturated = g.force_proportional * force_error + self._integral
-        limit = g.approach_force + target_force
-        u = min(max(unsaturated, -limit), limit)
-        if u == unsaturated or (unsaturated > limit) != (force_error > 0):
-            self._integral += self.control_period * g.force_integral * force_error
-            self._integral = min(max(self._integral, -limit), limit)
-        normal_force = -(u + g.force_damping * float(np.dot(twist[:3], n))) * n
-
-        # Position loop across n, with the measured friction force fed forward.
-        position_error = task.pose.translation - pose.translation
-        velocity_error = task.twist[:3] - twist[:3]
-        tangential = (
-            g.translational_stiffness * position_error
-            + g.translational_damping * velocity_error
-            - contact_force
-        )
-        force = np.dot(self._position_selection, tangential)
-        force += normal_force
-        if self._orientation:
-            wrench = self._wrench
-            wrench[:3] = force
-            rotation_error = pin.log3(np.dot(task.pose.rotation, pose.rotation.T))
-            wrench[3:] = g.rotational_stiffness * rotation_error
-            wrench[3:] -= g.rotational_damping * twist[3:]
-        else:
-            wrench = force
-        tau = gravity
-        if self._posture:
-            posture = g.null_space_stiffness * (task.posture - q)
-            posture -= g.null_space_damping * v
-            JJt = np.dot(J, J.T)
-            JJt += self._regulariser
-            # LAPACK's Cholesky solve directly: JJᵀ + λ²I is positive definite, and dposv
-            # costs a fifth of np.linalg.solve's wrapper on a 6×6 (or 3×3) system.
-            J_posture = np.dot(J, posture)
-            _, projected, info = dposv(JJt, J_posture)
-            if info != 0:
-                projected = np.linalg.solve(JJt, J_posture)
-            tau += posture
-            wrench = wrench - projected  # its Jᵀ joins the task wrench's
-        tau += np.dot(wrench, J)  # Jᵀ wrench
         return TorqueCommand(tau)
 
     def _set_normal(self, normal: FloatArray) -> None:

@@ -5,8 +5,6 @@ from __future__ import annotations
 from dataclasses import dataclass
 
 import numpy as np
-import pinocchio as pin
-from scipy.linalg import blas
 
 from roboctl.controllers.controller import Capability
 from roboctl.controllers.gains import (
@@ -16,6 +14,7 @@ from roboctl.controllers.gains import (
     _positive_number,
 )
 from roboctl.controllers.references import task_reference
+from roboctl.controllers.task_space._kernels import impedance_torque, workspace
 from roboctl.controllers.task_space.target_impedance import TargetImpedance, _validate_target
 from roboctl.controllers.task_space.task_axes import TaskAxes, check_task_axes, task_block
 from roboctl.controllers.task_space.task_frame import TaskFrame
@@ -143,16 +142,14 @@ class ImpedanceController:
         self.model = model
         self.gains = gains.for_dof(model.dof)
         self.axes = check_task_axes(axes)
-        self._rows = axes.rows
-        self._orientation = axes.has_orientation
-        self._M_d_inv = np.linalg.inv(task_block(self.gains.inertia, axes))
+        self._M_d_inv = np.asarray(np.linalg.inv(task_block(self.gains.inertia, axes)), float)
         self._D = task_block(self.gains.damping, axes)
         self._K = task_block(self.gains.stiffness, axes)
         self._kn = self.gains.posture_stiffness
         self._dn = self.gains.posture_damping
         self._posture = bool(self._kn.any() or self._dn.any())
-        self._error = np.empty(axes.count)
         self._frame = TaskFrame(model, self.axes)
+        self._work = workspace(model.dof)
 
     @property
     def dof(self) -> int:
@@ -176,33 +173,15 @@ class ImpedanceController:
             )
         q, v = state.q, state.v
         frame = self._frame
-        pose, J = frame.dynamics(q, v)  # one computeAllTerms; J: the task's rows
-        twist, acceleration, force = task.twist, task.acceleration, wrench
-        bias = frame.bias()
-        error = self._error
-        error[:3] = pose.translation - task.pose.translation
-        if self._orientation:
-            # np.dot rather than @ throughout: on these sizes its dispatch costs a third less.
-            error[3:] = pin.log3(np.dot(pose.rotation, task.pose.rotation.T))
-        else:  # the selected rows, as views: the full task pays nothing for the option
-            rows = self._rows
-            twist, acceleration, force = twist[rows], acceleration[rows], force[rows]
-        error_rate = np.dot(J, v) - twist
-        task_acceleration = acceleration - bias  # ẍ_cmd − J̇ q̇
-        task_acceleration += np.dot(
-            self._M_d_inv, force - np.dot(self._D, error_rate) - np.dot(self._K, error)
-        )
+        H, J_world, M, h = frame.dynamics_terms(q, v)  # one computeAllTerms
+        tau = np.empty(self.model.dof)
         # τ = M q̈_r + h − Jᵀ F with q̈_r = J̄ (ẍ_cmd − J̇ q̇ − J q̈₀) + q̈₀ and J̄ = M⁻¹ Jᵀ Λ:
         # M J̄ = Jᵀ Λ, so τ = h + M q̈₀ + Jᵀ Λ (ẍ_cmd − J̇ q̇ − J q̈₀) − Jᵀ F, and neither J̄
-        # nor the projector is formed.
-        tau = frame.h.copy()
-        if self._posture:
-            a0 = self._kn * (task.posture - q)
-            a0 -= self._dn * v
-            task_acceleration -= np.dot(J, a0)
-            tau += blas.dsymv(1.0, frame.M_upper, a0)  # M q̈₀ from M's upper triangle
-        Lambda_inv, _ = frame.mass_projections(q, J)
-        tau += np.dot(frame.lambda_times(Lambda_inv, task_acceleration), J)
-        # The whole measured wrench acts on the arm, whatever the task's axes.
-        tau -= np.dot(wrench, frame.full_jacobian)
+        # nor the projector is formed (the kernel's formula).
+        impedance_torque(
+            tau, h, J_world, frame.support, frame.count, H, task.pose.homogeneous, task.twist,
+            task.acceleration, frame.bias(), wrench, self._M_d_inv, self._D, self._K,
+            self._posture, M, task.posture, q, v, self._kn, self._dn,
+            frame.singular_threshold, frame.max_damping, self._work,
+        )  # fmt: skip
         return TorqueCommand(tau)

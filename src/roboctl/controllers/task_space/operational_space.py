@@ -6,11 +6,11 @@ from collections.abc import Sequence
 from dataclasses import dataclass
 
 import numpy as np
-import pinocchio as pin
 
 from roboctl.controllers.controller import Capability
 from roboctl.controllers.gains import _gain_vector, _matching_sizes, _positive_number
 from roboctl.controllers.references import task_reference
+from roboctl.controllers.task_space._kernels import operational_space_torque, workspace
 from roboctl.controllers.task_space.null_space.null_space_task import NullSpaceTask
 from roboctl.controllers.task_space.null_space.posture import PostureTask
 from roboctl.controllers.task_space.task_axes import TaskAxes, check_task_axes
@@ -139,8 +139,11 @@ class OperationalSpaceController:
     smallest eigenvalue ``σ`` of ``Λ⁻¹``), so the torque stays bounded; the
     task then loses exactness along the singular direction only. The ``Λ`` solve uses a
     Cholesky factor away from singularities (one eigendecomposition only near them), which
-    keeps the tick cheap: one ``computeAllTerms``, one ``computeMinverse`` and a few small
-    LAPACK calls (:class:`~roboctl.controllers.task_space.task_frame.TaskFrame`).
+    keeps the tick cheap: one ``computeAllTerms``
+    (:class:`~roboctl.controllers.task_space.task_frame.TaskFrame`), then one compiled kernel
+    for the rest (``M``'s and ``Λ⁻¹``'s Cholesky factors, the torque). A leading
+    :class:`PostureTask` is evaluated inside the kernel; other tasks' torques are summed in
+    Python and passed in.
 
     Args:
         model: The model whose dynamics are used (on the law's own Pinocchio workspace).
@@ -189,8 +192,7 @@ class OperationalSpaceController:
         self.singular_threshold = _positive_number("singular_threshold", singular_threshold)
         self.max_damping = _positive_number("max_damping", max_damping)
         self.axes = check_task_axes(axes)
-        rows = self._rows = axes.rows
-        k = self._count = axes.count
+        rows = axes.rows
         self._orientation = axes.has_orientation
         self._kp = gains.kp[rows].copy()
         self._kd = gains.kd[rows].copy()
@@ -201,7 +203,15 @@ class OperationalSpaceController:
             singular_threshold=self.singular_threshold,
             max_damping=self.max_damping,
         )
-        self._acceleration = np.empty(k)
+        # A leading PostureTask is folded into the kernel (its gains); the other tasks' torques
+        # are summed here and handed over.
+        posture = tasks[0] if tasks and type(tasks[0]) is PostureTask else None
+        self._posture_kp = posture.gains.kp if posture is not None else np.zeros(model.dof)
+        self._posture_kd = posture.gains.kd if posture is not None else np.zeros(model.dof)
+        self._extra_tasks = tasks[1:] if posture is not None else tasks
+        self._no_torque = np.zeros(model.dof)
+        self._has_tasks = bool(tasks)
+        self._work = workspace(model.dof)
 
     @property
     def dof(self) -> int:
@@ -219,31 +229,21 @@ class OperationalSpaceController:
         task = task_reference(ref, _LAW)
         q, v = state.q, state.v
         frame = self._frame
-        pose, J = frame.dynamics(q, v)  # one computeAllTerms; J: the task's rows
-        twist, acceleration = task.twist, task.acceleration
-        desired = task.pose
-        a = self._acceleration
-        a[:3] = desired.translation - pose.translation
-        if self._orientation:
-            # np.dot rather than @ throughout: on these sizes its dispatch costs a third less.
-            a[3:] = pin.log3(np.dot(desired.rotation, pose.rotation.T))
-        else:  # the selected rows, as views: the full task pays nothing for the option
-            rows = self._rows
-            twist, acceleration = twist[rows], acceleration[rows]
-        a *= self._kp
-        a += self._kd * (twist - np.dot(J, v))
-        a += acceleration - frame.bias()
-        if self.null_space_tasks:
+        H, J_world, M, h = frame.dynamics_terms(q, v)  # one computeAllTerms
+        tau0_extra = self._no_torque
+        extra = self._extra_tasks
+        if extra:
             # The tasks get the model's terms at this state, computed only if one reads them.
             terms = self.model.deferred_at(q, v)
-            tau0 = self.null_space_tasks[0].torque(terms, state, task)
-            for extra in self.null_space_tasks[1:]:
-                tau0 += extra.torque(terms, state, task)
-            Lambda_inv, J_M_inv = frame.mass_projections(q, J)
-            a -= np.dot(J_M_inv, tau0)  # ẍ* − J̇ q̇ − J M⁻¹ τ₀
-            tau = tau0 + frame.h
-        else:
-            Lambda_inv, _ = frame.mass_projections(q, J)
-            tau = frame.h.copy()
-        tau += np.dot(frame.lambda_times(Lambda_inv, a), J)  # Jᵀ Λ (…)
+            tau0_extra = extra[0].torque(terms, state, task)
+            for other in extra[1:]:
+                tau0_extra += other.torque(terms, state, task)
+        tau = np.empty(self.model.dof)
+        operational_space_torque(
+            tau, h, J_world, frame.support, frame.count, H, task.pose.homogeneous, task.twist,
+            task.acceleration, frame.bias(), self._kp, self._kd, self._orientation,
+            self._has_tasks, M, tau0_extra, task.posture, q, v,
+            self._posture_kp, self._posture_kd, self.singular_threshold, self.max_damping,
+            self._work,
+        )  # fmt: skip
         return TorqueCommand(tau)
