@@ -33,9 +33,14 @@ Sections:
     * the speed ratio engine / raw (raw µs per tick over engine µs per tick; target ≥ 0.8;
       also by tick p50, the engine's from its timing statistics in (b), which a loaded
       machine's preemptions skew less) and the real-time factor of each;
-    * ``roboctl run --robot panda --controller computed_torque --no-friction --duration D
-      --json`` in a subprocess (the ``roboctl`` next to ``sys.executable``): its
-      ``realtime_factor`` next to the engine's here, and their ratio (target within 20 %).
+    * ``roboctl run --robot panda --controller computed_torque --no-friction --no-safety
+      --duration D --json`` in a subprocess (the ``roboctl`` next to ``sys.executable``), the
+      same setup as ``simulate()`` here: its ``realtime_factor`` next to the engine's, and
+      their ratio (target within 20 %);
+    * the same without ``--no-safety`` (``roboctl run``'s default: the law behind the safety
+      layer), next to ``simulate()`` of the law behind the same layer
+      (``SafetyController(law, model, SafetyLimits.from_model(model))``, as the setup guards
+      it), and their ratio; and that layer's cost per tick (the two engines' µs per tick).
 
 (b) wall-clock real time and the engine's own cost:
 
@@ -118,6 +123,8 @@ from roboctl.runtime.executor import (
     TrajectoryLayer,
 )
 from roboctl.runtime.pacing import PacingStrategy, RealTimeOptions, real_time_process
+from roboctl.runtime.safety import SafetyController
+from roboctl.runtime.safety_limits import SafetyLimits
 from roboctl.runtime.timing import LayerTiming
 from roboctl.trajectories.trajectory import Trajectory
 from roboctl.types import JointReference, RobotState, SensorReading
@@ -219,13 +226,14 @@ def engine_run(
     return figures, np.asarray(log.q), np.asarray(log.v), np.asarray(log.tau)
 
 
-def cli_run(duration: float) -> tuple[float | None, str]:
-    """``realtime_factor`` of ``roboctl run`` (None and the reason where there is none)."""
+def cli_run(duration: float, safety: bool) -> tuple[float | None, str]:
+    """``realtime_factor`` of ``roboctl run`` (None and the reason where there is none),
+    with its safety layer or with ``--no-safety``."""
     roboctl_cli = Path(sys.executable).parent / "roboctl"
     command = [
         str(roboctl_cli), "run", "--robot", "panda", "--controller", "computed_torque",
         "--no-friction", "--duration", f"{duration:g}", "--json",
-    ]  # fmt: skip
+    ] + ([] if safety else ["--no-safety"])  # fmt: skip
     try:
         done = subprocess.run(command, capture_output=True, text=True, check=False, timeout=600)
     except (OSError, subprocess.TimeoutExpired) as e:
@@ -452,6 +460,8 @@ def run_all(args: argparse.Namespace) -> dict[str, object]:
     plant = MujocoPlant(description, timestep=1.0 / RATE_1KHZ, friction=None)
     gains = ComputedTorqueController.default_gains(model)
     controller = ComputedTorqueController(model, gains, friction=None)
+    # As the setup guards a law (roboctl run's default), rated limits of the model.
+    guarded = SafetyController(controller, model, SafetyLimits.from_model(model))
     # The engine exactly as simulate() wires it.
     overhead_executor = control_loop(plant, controller, trajectory, control_period=1.0 / RATE_1KHZ)
     real_time = RealTimeOptions(pacing=PacingStrategy.BUSY_WAIT)
@@ -472,18 +482,31 @@ def run_all(args: argparse.Namespace) -> dict[str, object]:
     def add(name: str, figures: Figures) -> None:
         runs.setdefault(name, []).append(figures)
 
+    # Compiled kernels load (or, after a source change, compile) on their first call in a
+    # process: paid here, before anything is timed.
+    for law in (controller, guarded):
+        simulate(plant, law, trajectory, duration=0.1)
     for _ in range(args.repeats):  # interleaved, so a burst of load hits all alike
         raw = raw_loop(description, model, trajectory, duration)
         engine, q_log, v_log, tau_log = engine_run(plant, controller, trajectory, duration)
-        cli_rtf, error = cli_run(duration)
-        if error:
-            cli_errors.append(error)
+        guarded_engine, *_ = engine_run(plant, guarded, trajectory, duration)
+        cli_rtf, error = cli_run(duration, safety=False)
+        guarded_cli_rtf, guarded_error = cli_run(duration, safety=True)
+        cli_errors.extend(e for e in (error, guarded_error) if e)
         add("a_raw_loop", raw)
         add("a_engine", engine)
+        add("a_engine_guarded", guarded_engine)
         ratios: Figures = {
             "speed_engine_over_raw": _ratio(raw["us_per_tick"], engine["us_per_tick"]),
             "cli_realtime_factor": cli_rtf,
             "cli_over_engine_realtime_factor": _ratio(cli_rtf, engine["realtime_factor"]),
+            "guarded_cli_realtime_factor": guarded_cli_rtf,
+            "guarded_cli_over_engine_realtime_factor": _ratio(
+                guarded_cli_rtf, guarded_engine["realtime_factor"]
+            ),
+            "safety_layer_us_per_tick": _difference(
+                guarded_engine["us_per_tick"], engine["us_per_tick"]
+            ),
         }
         costs = per_call_costs(
             description, plant, controller, trajectory, q_log, v_log, tau_log, calls
@@ -585,7 +608,18 @@ def print_tables(result: Mapping[str, object], args: argparse.Namespace) -> None
         _fmt(engine["compute_us_p50"]), _fmt(engine["compute_us_p99"]),
         _fmt(engine["realtime_factor"]),
     )  # fmt: skip
-    table.add_row("roboctl run", "–", "–", "–", "–", "–", _fmt(ratios["cli_realtime_factor"]))
+    table.add_row(
+        "roboctl run --no-safety", "–", "–", "–", "–", "–", _fmt(ratios["cli_realtime_factor"])
+    )
+    guarded: Figures = result["a_engine_guarded"]  # type: ignore[assignment]
+    table.add_row(
+        "simulate(), safety layer", _fmt(guarded["us_per_tick"]), "–", "–",
+        _fmt(guarded["compute_us_p50"]), _fmt(guarded["compute_us_p99"]),
+        _fmt(guarded["realtime_factor"]),
+    )  # fmt: skip
+    table.add_row(
+        "roboctl run", "–", "–", "–", "–", "–", _fmt(ratios["guarded_cli_realtime_factor"])
+    )
     console.print(table)
     speed = ratios["speed_engine_over_raw"]
     console.print(
@@ -593,16 +627,21 @@ def print_tables(result: Mapping[str, object], args: argparse.Namespace) -> None
         f"{_verdict(speed is not None and speed >= TARGET_SPEED_RATIO)}); by tick p50: "
         f"{_fmt(ratios['speed_engine_over_raw_p50'])}"
     )
-    cli = ratios["cli_over_engine_realtime_factor"]
-    if cli is None:
-        errors = "; ".join(result["a_cli_errors"]) or "?"  # type: ignore[arg-type]
-        console.print(f"real-time factor roboctl run / simulate(): n/a ({errors})")
-    else:
-        within = abs(cli - 1.0) <= TARGET_CLI_TOLERANCE
-        console.print(
-            f"real-time factor roboctl run / simulate(): {_fmt(cli)} (target within "
-            f"{TARGET_CLI_TOLERANCE:.0%}: {_verdict(within)})"
-        )
+    for key, label in (
+        ("cli_over_engine_realtime_factor", "roboctl run --no-safety / simulate()"),
+        ("guarded_cli_over_engine_realtime_factor", "roboctl run / simulate(), safety layer"),
+    ):
+        cli = ratios[key]
+        if cli is None:
+            errors = "; ".join(result["a_cli_errors"]) or "?"  # type: ignore[arg-type]
+            console.print(f"real-time factor {label}: n/a ({errors})")
+        else:
+            within = abs(cli - 1.0) <= TARGET_CLI_TOLERANCE
+            console.print(
+                f"real-time factor {label}: {_fmt(cli)} (target within "
+                f"{TARGET_CLI_TOLERANCE:.0%}: {_verdict(within)})"
+            )
+    console.print(f"safety layer: {_fmt(ratios['safety_layer_us_per_tick'])} µs per tick")
 
     costs: Figures = result["b_per_call_us"]  # type: ignore[assignment]
     table = Table(title="(b) the work of one tick, each part alone (per_call_us)")
@@ -691,6 +730,10 @@ def _ratio(numerator: float | None, denominator: float | None) -> float | None:
     if numerator is None or not denominator:
         return None
     return numerator / denominator
+
+
+def _difference(a: float | None, b: float | None) -> float | None:
+    return None if a is None or b is None else a - b
 
 
 def _fmt(value: object) -> str:

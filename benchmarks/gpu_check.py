@@ -4,11 +4,14 @@ device.
 Run: python benchmarks/gpu_check.py [--device cuda|cpu] [--json]
 
 1. Equivalence: ``tests/batch/test_warp_plant.py`` (the batch against N separate
-   MujocoPlants to a float32 tolerance, plus its interface tests) and
-   ``tests/batch/test_gpu_training.py`` (the torch environment against the CPU batch, a short
-   skrl PPO run, the policy it writes) on the chosen device, with 64 heterogeneous worlds on
-   CUDA (6 on the CPU device).
-2. Throughput: the panda batch with a PD law evaluated on the device, one tick = 10 plant
+   MujocoPlants to a float32 tolerance, plus its interface tests),
+   ``tests/batch/test_warp_laws.py`` (the device laws against the NumPy batched laws on the
+   same worlds' terms) and ``tests/batch/test_gpu_training.py`` (the torch environment
+   against the CPU batch, a short skrl PPO run, the policy it writes) on the chosen device,
+   with 64 heterogeneous worlds on CUDA (6 on the CPU device).
+2. Throughput: the panda batch with PD + gravity evaluated on the device
+   (:class:`~roboctl.batch.warp_laws.DevicePDGravity`: each world's own ``g``, one MuJoCo
+   Warp position-and-velocity pass a tick), nothing leaving the device, one tick = 10 plant
    steps of 1 ms (the Track task's control period), for N = 1k, 4k and 16k worlds on CUDA
    (16 and 64 with ``--device cpu``, a smoke run). Per tick: median and p99 of individually
    timed ticks (each synchronised); env steps/s = worlds × ticks / total time; plant steps/s
@@ -46,7 +49,9 @@ import numpy as np
 import warp as wp
 
 from roboctl.batch.plant import WorldPerturbation
+from roboctl.batch.warp_laws import DeviceJointReference, DevicePDGravity
 from roboctl.batch.warp_plant import BatchedWarpPlant
+from roboctl.controllers.gains import PDGains
 from roboctl.models.builtin import robot_description
 from roboctl.models.friction import ViscousCoulombFriction
 from roboctl.models.robot_model import Payload
@@ -56,25 +61,13 @@ SUBSTEPS = 10
 TARGET_WORLDS, TARGET_STEPS_PER_S = 4096, 500_000.0
 
 
-@wp.kernel
-def _pd(
-    q: wp.array2d[wp.float32],
-    v: wp.array2d[wp.float32],
-    q_ref: wp.array[wp.float32],
-    tau: wp.array2d[wp.float32],
-) -> None:
-    """A PD on the device: 100 N·m/rad, 10 N·m·s/rad about the home pose."""
-    i, j = wp.tid()
-    tau[i, j] = 100.0 * (q_ref[j] - q[i, j]) - 10.0 * v[i, j]
-
-
 def equivalence(device: str, timeout_s: float) -> dict[str, Any]:
     """The test file in a fresh interpreter (its device and world count come from the
     environment, read at import)."""
     env = dict(os.environ, ROBOCTL_WARP_DEVICE=device)
     env["ROBOCTL_WARP_WORLDS"] = "64" if device.startswith("cuda") else "6"
     command = [sys.executable, "-m", "pytest", "-q", "-s", "-p", "no:cacheprovider"]
-    for name in ("test_warp_plant.py", "test_gpu_training.py"):
+    for name in ("test_warp_plant.py", "test_warp_laws.py", "test_gpu_training.py"):
         command.append(str(ROOT / "tests" / "batch" / name))
     start = time.perf_counter()
     try:
@@ -115,16 +108,16 @@ def throughput(device: str, count: int, budget_s: float) -> dict[str, Any]:
     plant = BatchedWarpPlant(description, _worlds(count, description.dof), device=device)
     build_s = time.perf_counter() - start
     plant.reset(description.home)
-    q_ref = wp.array(description.home.astype(np.float32), device=plant.device)
-    tau = wp.zeros((count, description.dof), dtype=wp.float32, device=plant.device)
-    reading = plant.step_device(tau, SUBSTEPS)
+    # PD + gravity about the home pose: 100 N·m/rad, 10 N·m·s/rad.
+    law = DevicePDGravity(plant, PDGains(kp=np.full(description.dof, 100.0),
+                                         kd=np.full(description.dof, 10.0)))  # fmt: skip
+    zero = np.zeros(description.dof)
+    reference = DeviceJointReference.from_host(plant, description.home, zero, zero)
+    reading = plant.step_device(np.zeros((count, description.dof)), SUBSTEPS)
 
     def tick() -> None:
         nonlocal reading
-        wp.launch(
-            _pd, dim=tau.shape, inputs=[reading.q, reading.v, q_ref, tau], device=plant.device
-        )
-        reading = plant.step_device(tau, SUBSTEPS)
+        reading = plant.step_device(law.compute(reading.q, reading.v, reference), SUBSTEPS)
 
     for _ in range(3):  # compiles, captures the CUDA graph
         tick()
@@ -261,7 +254,7 @@ def main() -> int:
     eq = result["equivalence"]
     print(f"equivalence: {'PASS' if eq['passed'] else 'FAIL'} ({eq['wall_s']:.0f} s)")
     print(f"  {eq['float32_error'] or eq['tail']}")
-    print("throughput (tick = 10 plant steps of 1 ms, PD law on the device):")
+    print("throughput (tick = 10 plant steps of 1 ms, PD + gravity on the device):")
     for r in rows:
         if "error" in r:
             print(f"  {r['worlds']:>6} worlds: FAIL {r['error']}")

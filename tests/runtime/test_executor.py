@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import logging
 import math
 import time
 
@@ -285,6 +286,107 @@ def test_an_overrun_skips_the_missed_cycles_and_the_run_goes_on():
     assert result.log.t[-1] == pytest.approx(0.099)
     # The gap shows in the period error: 26 periods instead of one.
     assert timing.overall.period_error_us_max == pytest.approx(25_000, abs=100)
+
+
+class DelayedStillPlant(StillPlant):
+    """StillPlant behind a one-step delay of the torque: each step applies the torque of the
+    step before, so the hold over skipped ticks applies another torque than the tick's own."""
+
+    def reset(self, q, v=None) -> SensorReading:
+        self._queued = np.zeros(2)
+        return super().reset(q, v)
+
+    def step(self, tau, substeps: int = 1) -> SensorReading:
+        applied, self._queued = self._queued, np.array(tau)
+        self.steps += substeps
+        self.torques.append(applied)
+        return self._read(applied)
+
+
+@pytest.mark.parametrize("lockstep", [True, False], ids=["lockstep", "multi-rate"])
+def test_each_row_logs_the_torque_its_own_step_applied_across_an_overrun(lockstep):
+    # A row's applied torque comes with the next reading, but after an overrun the next
+    # reading is the hold's: the row must still log its own step's torque.
+    clock = FakeClock()
+
+    def stall(t: float) -> None:
+        if abs(t - 0.027) < 1e-9:
+            clock.sleep_s(0.0255)
+
+    servo = Recording("servo", [], output=torque, on_update=stall)
+    motion_rate = 1000.0 if lockstep else 100.0
+    plant = DelayedStillPlant()
+    executor = MultiRateExecutor(
+        plant,
+        [ScheduledLayer(LayerRole.MOTION, Recording("motion", []), motion_rate),
+         ScheduledLayer(LayerRole.SERVO, servo, 1000.0)],
+        clock_ns=clock,
+    )  # fmt: skip
+    log = executor.run(
+        0.1, q0=np.zeros(2), real_time=RealTimeOptions(pacing=PacingStrategy.BUSY_WAIT)
+    ).log
+    assert log is not None
+    # The plant's steps in order: one per executed tick (ticks 0-27, then 53-99), with the
+    # hold over the skipped ticks as step 28, which no row owns.
+    own_steps = plant.torques[:28] + plant.torques[29:]
+    np.testing.assert_array_equal(log.tau_applied, np.array(own_steps))
+    # One step late: row 27's step applied tick 26's command, the hold tick 27's.
+    np.testing.assert_array_equal(log.tau_applied[27], torque(0.026).tau)
+    np.testing.assert_array_equal(plant.torques[28], torque(0.027).tau)
+
+
+class CountingLayer(Recording):
+    """A servo layer that counts its updates across copies (a class-wide tally)."""
+
+    updates_of_copies = 0
+
+    def __deepcopy__(self, memo):
+        twin = CountingLayer(self.name, [], output=self.output)
+        twin.is_copy = True
+        return twin
+
+    def update(self, t, state, upstream):
+        if getattr(self, "is_copy", False):
+            CountingLayer.updates_of_copies += 1
+        return super().update(t, state, upstream)
+
+
+class Uncopyable(Recording):
+    def __deepcopy__(self, memo):
+        raise TypeError("holds a socket")
+
+
+@pytest.mark.parametrize("handover", list(Handover))
+def test_a_real_time_run_warms_up_on_copies_before_its_first_deadline(handover, caplog):
+    # A compiled kernel's first call loads its machine code (milliseconds): a real-time run
+    # makes two ticks' calls on copies of its layers first, so the first deadline is not
+    # spent on it; the layers themselves, and the log, see nothing of it.
+    calls: list[tuple[str, float]] = []
+    CountingLayer.updates_of_copies = 0
+    servo = CountingLayer("servo", calls, output=torque)
+    executor = MultiRateExecutor(
+        StillPlant(),
+        [ScheduledLayer(LayerRole.MOTION, Recording("motion", calls), 500.0),
+         ScheduledLayer(LayerRole.SERVO, servo, 1000.0, handover)],
+        clock_ns=FakeClock(),
+    )  # fmt: skip
+    options = RealTimeOptions(pacing=PacingStrategy.BUSY_WAIT)
+    result = executor.run(0.01, q0=np.zeros(2), real_time=options)
+    assert CountingLayer.updates_of_copies == 2
+    assert [t for name, t in calls if name == "servo"] == [k / 1000 for k in range(10)]
+    assert result.log is not None
+    assert result.log.steps == 10
+    # In simulated time nothing is warmed up.
+    executor.run(0.01, q0=np.zeros(2))
+    assert CountingLayer.updates_of_copies == 2
+    # A layer that cannot be copied is not warmed; the run goes on, and says so.
+    executor = MultiRateExecutor(
+        StillPlant(), [ScheduledLayer(LayerRole.SERVO, Uncopyable("servo", [], output=torque),
+                                      1000.0)], clock_ns=FakeClock(),
+    )  # fmt: skip
+    with caplog.at_level(logging.INFO, logger="roboctl.runtime.executor"):
+        assert executor.run(0.01, q0=np.zeros(2), real_time=options).log.steps == 10
+    assert "not warmed up before the run (TypeError: holds a socket)" in caplog.text
 
 
 def test_a_real_overrun_is_counted_and_skipped_on_the_wall_clock():

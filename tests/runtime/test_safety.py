@@ -580,5 +580,59 @@ def test_the_compiled_limit_is_the_numpy_saturation_and_rate_limit_to_the_bit(ra
             lower, upper = -tau_max, tau_max
         expected = np.minimum(np.maximum(tau, lower), upper)
         out = np.empty(n)
-        _limit_into(tau, last, delta, tau_max, rate_limited, out)
+        assert _limit_into(tau, last, delta, tau_max, rate_limited, out)
         np.testing.assert_array_equal(out, expected)
+        tau[rng.integers(n)] = rng.choice([np.nan, np.inf, -np.inf])
+        assert not _limit_into(tau, last, delta, tau_max, rate_limited, out)
+        np.testing.assert_array_equal(out, np.minimum(np.maximum(tau, lower), upper))
+
+
+def test_the_compiled_state_checks_are_the_checks_they_replaced():
+    # Each bit against the Python it replaced: any q or v entry non-finite; a joint not
+    # strictly inside its soft position and speed bounds (NaN fails the comparison, so it
+    # counts as outside too); any joint-reference entry non-finite. Edge values sit exactly
+    # on a bound, where the strict inequality decides.
+    from roboctl.runtime import safety
+
+    rng = np.random.default_rng(5)
+    n = 7
+    lo, hi = rng.uniform(-3.0, -1.0, n), rng.uniform(1.0, 3.0, n)
+    v_max = rng.uniform(1.0, 3.0, n)
+    bounds = np.array([lo, hi, -v_max, v_max])
+    special = [np.nan, np.inf, -np.inf]
+    for _ in range(500):
+        q, v = rng.uniform(-3.5, 3.5, n), rng.uniform(-3.5, 3.5, n)
+        refs = [rng.normal(size=n) for _ in range(3)]
+        for array in (q, v, *refs):
+            if rng.random() < 0.15:
+                array[rng.integers(n)] = rng.choice(special)
+        if rng.random() < 0.2:
+            j = rng.integers(n)
+            q[j] = rng.choice([lo[j], hi[j]])
+        expected = 0
+        if not np.isfinite(q).all():
+            expected |= safety._Q_NOT_FINITE
+        if not np.isfinite(v).all():
+            expected |= safety._V_NOT_FINITE
+        inside = all(lo[i] < q[i] < hi[i] and -v_max[i] < v[i] < v_max[i] for i in range(n))
+        if not inside:
+            expected |= safety._IN_MARGIN
+        if not all(np.isfinite(r).all() for r in refs):
+            expected |= safety._REFERENCE_NOT_FINITE
+        assert safety._state_checks(q, v, bounds, *refs) == expected
+
+
+def test_a_state_or_reference_of_the_wrong_size_is_refused_not_read_past(panda):
+    model = panda
+    gains = PDGains.critically_damped(model, natural_frequency=10.0)
+    layer = SafetyController(PDGravityController(model, gains), model)
+    home, zero = model.home, np.zeros(model.dof)
+    layer.reset(RobotState(0.0, home, zero))
+    with pytest.raises(DimensionMismatch, match=r"state\.v"):
+        layer.compute(
+            RobotState(1e-3, home, np.zeros(model.dof + 3)), JointReference(0, home, zero, zero)
+        )
+    short = np.zeros(model.dof - 1)
+    layer.compute(RobotState(2e-3, home, zero), JointReference(2e-3, short, short, short))
+    assert layer.mode is SafetyState.HOLDING
+    assert layer.trips[-1].source is TripSource.CONTROLLER

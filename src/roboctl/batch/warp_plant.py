@@ -4,7 +4,8 @@
 (or Warp's CPU device, for tests), with the state kept on the device.
 
 The optional ``gpu`` extra (``mujoco-warp``, which brings ``warp-lang``) provides the two
-libraries; this is the only module of roboctl that imports them.
+libraries; only the batch's device modules import them (this one, the device laws of
+:mod:`roboctl.batch.warp_laws`, and the torch environments).
 """
 
 from __future__ import annotations
@@ -497,7 +498,40 @@ class BatchedWarpPlant:
         g: FloatArray = scratch.qfrc_bias.numpy().astype(float)
         return g
 
+    def device_terms(
+        self, q: wp.array[Any], v: wp.array[Any], x: wp.array[Any] | None = None
+    ) -> tuple[wp.array[Any] | None, wp.array[Any]]:
+        """Each world's own ``M(q) x`` (``None`` without ``x``) and bias ``C(q, q̇) q̇ + g(q)``
+        [N·m] at ``(q [rad], v [rad/s])``, everything (N, n) float32 on the device and the
+        results fresh arrays: the device laws' terms, with nothing leaving the device."""
+        for name, array in (("q", q), ("v", v), ("x", x)):
+            if array is not None:
+                self.check_device_rows(name, array)
+        with wp.ScopedDevice(self.device):
+            if self._scratch is None:
+                self._scratch = mjw.make_data(self._base, nworld=self._num_worlds)
+            scratch = self._scratch
+            wp.copy(scratch.qpos, q)
+            wp.copy(scratch.qvel, v)
+            mjw.fwd_position(self._model, scratch)
+            mjw.fwd_velocity(self._model, scratch)
+            product = None
+            if x is not None:
+                product = wp.empty(self._shape, dtype=wp.float32)
+                mjw.mul_m(self._model, scratch, product, x)
+            return product, wp.clone(scratch.qfrc_bias)
+
     # -------------------------------------------------------------------------- internals
+
+    def check_device_rows(self, name: str, array: wp.array[Any]) -> None:
+        """``array`` is (N, n) float32 on this plant's device, or a one-line error."""
+        if not isinstance(array, wp.array) or tuple(array.shape) != self._shape:
+            raise DimensionMismatch(name, self._shape, tuple(getattr(array, "shape", ())))
+        if array.device != self.device or array.dtype != wp.float32:
+            raise ValueError(
+                f"{name} must be float32 on {self.device.alias}, got {array.dtype.__name__} "
+                f"on {array.device}; move it there first"
+            )
 
     def _terms_at(self, q: ArrayLike, v: ArrayLike) -> Any:
         """A scratch MuJoCo Warp state at ``(q, v)`` with positions and velocities computed
@@ -550,13 +584,7 @@ class BatchedWarpPlant:
                 tau = cast("wp.array[Any]", wp.from_torch(shared))
         if isinstance(tau, wp.array):
             array: wp.array[Any] = tau
-            if tuple(array.shape) != self._shape:
-                raise DimensionMismatch("tau", self._shape, tuple(array.shape))
-            if array.device != self.device or array.dtype != wp.float32:
-                raise ValueError(
-                    f"tau must be float32 on {self.device.alias}, got {array.dtype.__name__} "
-                    f"on {array.device}; move it there first"
-                )
+            self.check_device_rows("tau", array)
             return array
         host = np.asarray(tau, dtype=float)
         if host.shape != self._shape:

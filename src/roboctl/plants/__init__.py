@@ -9,7 +9,7 @@ if TYPE_CHECKING:
     from roboctl.plants.delayed_plant import DelayedPlant, DelayStart
     from roboctl.plants.force_sensor import ForceTorqueSensor
     from roboctl.plants.mujoco_plant import MujocoIntegrator, MujocoPlant
-    from roboctl.plants.plant import Brakes, Plant
+    from roboctl.plants.plant import Brakes, ExactReadings, Plant
     from roboctl.plants.rigid_body_plant import RigidBodyIntegrator, RigidBodyPlant
     from roboctl.plants.sensors import JointSensors
 
@@ -18,6 +18,7 @@ __all__ = [
     "ContactSurface",
     "DelayStart",
     "DelayedPlant",
+    "ExactReadings",
     "ForceTorqueSensor",
     "JointSensors",
     "MujocoIntegrator",

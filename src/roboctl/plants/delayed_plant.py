@@ -9,7 +9,7 @@ import numpy as np
 
 from roboctl._validation import ArrayLike, as_vector
 from roboctl.capability import Capability
-from roboctl.plants.plant import Brakes, SimulatedPlant
+from roboctl.plants.plant import Brakes, SimulatedPlant, has_exact_readings
 from roboctl.types import FloatArray, RobotState, SensorReading
 
 
@@ -92,6 +92,11 @@ class DelayedPlant:
     def ground_truth(self) -> RobotState:
         """Exact state of the wrapped plant (tests and metrics only)."""
         return self.plant.ground_truth()
+
+    @property
+    def readings_are_exact(self) -> bool:
+        """Whether the wrapped plant's readings are its exact state."""
+        return has_exact_readings(self.plant)
 
     # The brakes act on the joints, not through the drive: no delay.
     @property

@@ -214,6 +214,8 @@ class MujocoPlant:
         # paid here, not by the first step of a run that may be paced by the wall clock.
         _torque_into(np.zeros(self._dof), self._limits, np.empty(self._dof), self._warnings)
         _step_fault(self._qvel, self._warnings, 0)
+        if self._explicit_friction is not None:  # a friction law's kernel, on what steps pass
+            self._explicit_friction.torque(self._qvel)
 
     # ------------------------------------------------------------------------- protocol
 
@@ -387,6 +389,11 @@ class MujocoPlant:
     def ground_truth(self) -> RobotState:
         """Exact simulated state (tests and metrics only)."""
         return RobotState(self._t, self._q, self._v)
+
+    @property
+    def readings_are_exact(self) -> bool:
+        """Whether the joint sensors are ideal (then a reading is the exact state)."""
+        return self._ideal_sensors
 
     # ----------------------------------------------------------------- for cross-checks
 

@@ -1,10 +1,10 @@
 """The robot boundary: the Plant protocol (what the engine drives — a simulator, or a robot
-behind a link), SimulatedPlant (a plant that also knows the exact state) and Brakes (a plant
-whose joints can be braked)."""
+behind a link), SimulatedPlant (a plant that also knows the exact state), ExactReadings (one
+that says its readings are that state) and Brakes (a plant whose joints can be braked)."""
 
 from __future__ import annotations
 
-from typing import Protocol, runtime_checkable
+from typing import Protocol, cast, runtime_checkable
 
 from roboctl._validation import ArrayLike
 from roboctl.capability import Capability
@@ -77,6 +77,29 @@ class SimulatedPlant(Plant, Protocol):
     def ground_truth(self) -> RobotState:
         """The exact state (arrays never written to afterwards)."""
         ...
+
+
+@runtime_checkable
+class ExactReadings(Protocol):
+    """A simulated plant that says whether its readings are its exact state (ideal joint
+    sensors: no noise, no quantisation), so that a log need not keep the state twice.
+
+    Only the plant's class itself declares it (see :func:`has_exact_readings`): a wrapper
+    that forwards attributes it lacks (``__getattr__``) may change the readings it passes on,
+    so the wrapped plant's answer does not carry over."""
+
+    @property
+    def readings_are_exact(self) -> bool:
+        """Whether every reading's ``q`` and ``v`` equal :meth:`SimulatedPlant.ground_truth`'s
+        (asked when a run starts)."""
+        ...
+
+
+def has_exact_readings(plant: object) -> bool:
+    """Whether ``plant``'s class declares :class:`ExactReadings` and the plant's readings are
+    exact now."""
+    declared = isinstance(getattr(type(plant), "readings_are_exact", None), property)
+    return declared and bool(cast(ExactReadings, plant).readings_are_exact)
 
 
 @runtime_checkable

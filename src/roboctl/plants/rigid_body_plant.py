@@ -160,6 +160,11 @@ class RigidBodyPlant:
         # Each step makes new arrays, so handing these out is safe.
         return RobotState(t=self._t, q=self._q, v=self._v)
 
+    @property
+    def readings_are_exact(self) -> bool:
+        """Whether the joint sensors are ideal (then a reading is the exact state)."""
+        return self.sensors.is_ideal
+
     def _acceleration(self, q: FloatArray, v: FloatArray, tau: FloatArray) -> FloatArray:
         if self.friction is not None:
             tau = tau - self.friction.torque(v)

@@ -46,10 +46,10 @@ skipped ticks runs once at the next tick that is executed.
 
 from __future__ import annotations
 
+import copy
 import enum
 import logging
 import math
-import os
 import time
 from collections.abc import Callable, Mapping, Sequence
 from dataclasses import dataclass
@@ -69,7 +69,8 @@ from roboctl.controllers.controller import (
 )
 from roboctl.errors import CapabilityMissing, CommunicationFault, DimensionMismatch
 from roboctl.estimators.estimator import Estimator
-from roboctl.plants.plant import Brakes, Plant, SimulatedPlant
+from roboctl.plants.plant import Brakes, Plant, SimulatedPlant, has_exact_readings
+from roboctl.runtime.log_recorder import LogRecorder
 from roboctl.runtime.pacing import (
     AppliedRealTime,
     Pacer,
@@ -493,13 +494,15 @@ class EngineRun:
         self._tick_recorder = TimingRecorder("tick", engine.base_rate_hz, ticks)
         estimated = engine.estimator is not None
         self._log = (
-            _Recorder(
+            LogRecorder(
                 engine.plant.dof,
                 ticks,
                 estimated,
                 engine._truth,
                 engine._tool_wrench,
-                defer_blocks=options is not None,
+                # Ideal sensors: the true state is the readings; the plant is not asked.
+                exact_readings=has_exact_readings(engine.plant),
+                prefault=options is not None,
             )
             if record_log
             else None
@@ -518,6 +521,8 @@ class EngineRun:
             if estimator is None
             else estimator.reset(reading)
         )
+        if options is not None:  # before the layers are reset: the copies are thrown away
+            _warm_up(engine, reading, self.state, self._log)
         for s in scheduled:
             s.layer.reset(self.state)
         self._guard = _safety_layer(engine)
@@ -588,8 +593,6 @@ class EngineRun:
         produced_at, last_release = self._produced_at, self._last_release
         recorders = self._recorders
         log = self._log
-        # In real time the log's bulk copies run after a tick's end, while waiting.
-        make_block = None if log is None or pacer is None else log.make_block
         reading, state = self.reading, self.state
         k = self.tick
         command: TorqueCommand | None = None
@@ -655,8 +658,6 @@ class EngineRun:
                 self._end_on_fault(e, reading)
                 k += 1
                 break
-            if log is not None:
-                log.applied(reading.tau_applied)
             finish = clock()
             stamp(start)
             stamp(servo_end)
@@ -665,13 +666,15 @@ class EngineRun:
             stamp(finish)
             stamp(tick_deadline)
             k += 1
-            if make_block is not None:
-                make_block()
             if real_time and finish > tick_deadline:
                 held = k
                 k = _next_due(k, end, t0, period_ns, finish)
                 if k > held:  # the drive holds the last torque over the skipped ticks
+                    if log is not None:
+                        log.close(reading.tau_applied)  # the row's, not the hold's
                     reading = step(command.tau, substeps * (k - held))
+        if log is not None:
+            log.close(reading.tau_applied)
         self.tick = k
         self.reading, self.state = reading, state
         return reading
@@ -703,11 +706,8 @@ class EngineRun:
         stamp = self._stamps.append
         log = self._log
         record = None if log is None else log.record
-        applied = None if log is None else log.applied
         reading, state = self.reading, self.state
         pacer, t0 = self._pacer, self._t0
-        # In real time the log's bulk copies run after a tick's end, while waiting.
-        make_block = None if log is None or pacer is None else log.make_block
         period_ns = 1e9 / base
         stamped = self._stamped_ticks.append
         k = self.tick
@@ -728,8 +728,9 @@ class EngineRun:
             if compute is not None and sample is not None:
                 stamp(clock())
                 upstream = sample(t + lead)
-                stamp(clock())
-                stamp(clock())
+                handed = clock()  # the sample's end is the law's start
+                stamp(handed)
+                stamp(handed)
                 if strip_wrench and state.wrench is not None:
                     command = compute(RobotState(state.t, state.q, state.v), upstream)
                 else:
@@ -755,18 +756,18 @@ class EngineRun:
                 self._end_on_fault(e, reading)
                 k += 1
                 break
-            if applied is not None:
-                applied(reading.tau_applied)
             last = clock()
             stamp(last)
             k += 1
-            if make_block is not None:
-                make_block()
             if pacer is not None and last > t0 + round(k * period_ns):
                 held = k
                 k = _next_due(k, end, t0, period_ns, last)
                 if k > held:  # the drive holds the last torque over the skipped ticks
+                    if log is not None:
+                        log.close(reading.tau_applied)  # the row's, not the hold's
                     reading = step(command.tau, substeps * (k - held))
+        if log is not None:
+            log.close(reading.tau_applied)
         self.tick = k
         self.reading, self.state = reading, state
         return reading
@@ -803,7 +804,7 @@ class EngineRun:
         """The robot is lost: close the tick's log row (nothing was applied), trip the
         servo's safety layer if it has one, and end the run."""
         if self._log is not None:
-            self._log.applied(np.full(self.engine.plant.dof, np.nan))
+            self._log.close(np.full(self.engine.plant.dof, np.nan))
         message, t = str(fault), reading.t
         self.fault = message
         logger.warning("communication fault, run ended: %s", message)
@@ -817,9 +818,10 @@ class EngineRun:
 
     def finish(self, metadata: Mapping[str, Any] | None = None) -> ExecutorResult:
         """End the run: timing statistics and the log of the executed ticks."""
-        self._summarise_stamps()
         engine = self.engine
+        # The run's own time: summarising its timing and laying out its log come after.
         wall_time = (engine.clock_ns() - self._wall_start) * 1e-9
+        self._summarise_stamps()
         real_time = self.options is not None
         ticks = self.tick
         layer_timing = tuple(
@@ -878,6 +880,42 @@ def _direct_compute(layer: Any) -> tuple[Callable[[RobotState, Any], Any] | None
     if type(layer) is not ControllerLayer:
         return None, False
     return layer._compute, not layer._pass_wrench
+
+
+def _warm_up(
+    engine: MultiRateExecutor, reading: SensorReading, state: RobotState, log: LogRecorder | None
+) -> None:
+    """Two ticks' work on copies of the estimator and the layers, and two log rows on a
+    scratch table, before a real-time run's first deadline: a compiled kernel's first call in
+    a process loads its machine code from the disk cache (10-20 ms for a law's), and a tick
+    cannot spare that. Each layer sees its upstream's outputs as the run hands them over (held
+    samples, and a ramp's rows for a linear hand-over), so every argument type a tick passes
+    is met here. Parts that cannot be copied (a socket, a device handle) are not warmed: the
+    first ticks may then run late, as the timing statistics would show."""
+    try:
+        estimator = copy.deepcopy(engine.estimator)
+        layers = copy.deepcopy([s.layer for s in engine.layers])
+    except Exception as e:  # any part may refuse a copy; the run goes on
+        logger.info("not warmed up before the run (%s: %s)", type(e).__name__, e)
+        return
+    try:
+        if estimator is not None:
+            estimator.reset(reading)
+            state = estimator.update(reading)
+        outputs: list[Any] = [None, None]
+        base = engine.base_rate_hz
+        for scheduled, layer, divisor in zip(engine.layers, layers, engine.divisors, strict=True):
+            layer.reset(state)
+            upstream = outputs
+            if scheduled.handover is Handover.LINEAR and outputs[0] is not None:
+                upstream = [outputs[0], _Ramp(outputs[0], outputs[1], 2).at(0.5)]
+            outputs = [
+                layer.update(k * divisor / base, state, given) for k, given in enumerate(upstream)
+            ]
+        if log is not None:
+            log.warm(reading, state, upstream, outputs[-1])
+    except Exception as e:  # the copies fail on their own; the run will show its faults
+        logger.info("not warmed up before the run (%s: %s)", type(e).__name__, e)
 
 
 def _not_a_torque(output: object) -> TypeError:
@@ -1075,228 +1113,3 @@ def _kind_of(output: Any) -> str:
         "a TaskReference, a TorqueCommand, a float array or a float, or use "
         "Handover.ZERO_ORDER_HOLD"
     )
-
-
-def _check_log_fits(dof: int, ticks: int) -> None:
-    """Refuse, before the run, a log larger than half the machine's memory (a duration of
-    1e9 s would otherwise ask for terabytes): the arrays a row keeps (see :class:`_Recorder`)
-    and, at the end, the series laid out."""
-    series = 14 * dof + 36  # the float columns of one RunLog row
-    needed = (8.0 * series + _SPARSE_ROW_BYTES) * ticks
-    try:
-        memory = float(os.sysconf("SC_PAGE_SIZE") * os.sysconf("SC_PHYS_PAGES"))
-    except (ValueError, OSError, AttributeError):  # pragma: no cover - no sysconf
-        return
-    if needed > memory / 2:
-        raise ValueError(
-            f"a log of {ticks:,} ticks needs {needed / 2**30:,.1f} GiB, more than half of this "
-            f"machine's {memory / 2**30:,.1f} GiB; shorten the run or run it without a log"
-        )
-
-
-#: Rows a recorder keeps as references before it concatenates them (while in the cache);
-#: at least the number of dense series, which it concatenates one a tick.
-_CHUNK = 64
-
-#: What the sparse series keep a row at most [bytes]: a task reference with its pose, twist,
-#: acceleration, posture, wrench and normal (about 1.1 kB), a tool wrench and an F/T reading
-#: (176 bytes each, an array object and its allocation).
-_SPARSE_ROW_BYTES = 1536.0
-
-
-class _Recorder:
-    """The one writer of :class:`RunLog` rows: one row per executed base tick (true state
-    where the plant is simulated, NaN otherwise).
-
-    A row keeps references to the arrays the parts handed out — readings, states, references
-    and commands, whose arrays are never written to afterwards (see :mod:`roboctl.types` and
-    :class:`~roboctl.plants.plant.Plant`) — and every :data:`_CHUNK` rows each series is
-    concatenated into a block (one series a tick, in turn), while those arrays are still in
-    the cache (the same arrays laid out at the end of a run cost ten times as much, a cache
-    miss each) and so that their memory is reused. An append costs a fifth of a row written
-    into a preallocated table.
-    The rare series — the tool wrench (a plant without contact hands out the same zero
-    wrench every step: kept once), the F/T readings and the task references — are kept by
-    row and laid out at the end.
-
-    Args:
-        dof: Joints of the plant.
-        ticks: Most rows of the run.
-        estimated: Whether an estimator stands between the readings and the layers.
-        truth: The plant's exact state, or ``None`` (then the true series are NaN).
-        tool_wrench: The true tool wrench, or ``None`` (then that series is NaN).
-        defer_blocks: Leave the concatenations to :meth:`make_block`, which a real-time loop
-            calls after a tick has ended, in its wait for the next deadline (a block costs
-            ~20 µs there, which would otherwise land in every fifth tick).
-    """
-
-    def __init__(
-        self,
-        dof: int,
-        ticks: int,
-        estimated: bool,
-        truth: Callable[[], RobotState] | None,
-        tool_wrench: Callable[[], FloatArray] | None,
-        defer_blocks: bool = False,
-    ) -> None:
-        _check_log_fits(dof, ticks)
-        self.dof = dof
-        self._defer_blocks = defer_blocks
-        self._next_block = 0
-        self.estimated = estimated
-        self._truth, self._tool_wrench = truth, tool_wrench
-        self._nan = np.full(dof, np.nan)
-        self._zero = np.zeros(dof)
-        self.t: list[float] = []
-        self.q: list[FloatArray] = []
-        self.v: list[FloatArray] = []
-        self.q_measured: list[FloatArray] = []
-        self.v_measured: list[FloatArray] = []
-        # Without an estimator the layers see the readings: one list for both series.
-        self.q_estimated: list[FloatArray] = [] if estimated else self.q_measured
-        self.v_estimated: list[FloatArray] = [] if estimated else self.v_measured
-        self.q_ref: list[FloatArray] = []
-        self.v_ref: list[FloatArray] = []
-        self.a_ref: list[FloatArray] = []
-        self.tau: list[FloatArray] = []
-        self.tau_applied: list[FloatArray] = []
-        self._dense = (
-            self.q, self.v, self.q_measured, self.v_measured, self.q_ref, self.v_ref,
-            self.a_ref, self.tau, self.tau_applied,
-        ) + ((self.q_estimated, self.v_estimated) if estimated else ())  # fmt: skip
-        self._blocks: tuple[list[FloatArray], ...] = tuple([] for _ in self._dense)
-        self._tau_applied_blocked = 0  # rows of tau_applied in blocks (rows ended before)
-        # Sparse series, as (row, value): at that row, or from that row on (the wrench).
-        self._wrench: list[tuple[int, FloatArray]] = []
-        self._last_wrench: FloatArray | None = None
-        self._wrench_measured: list[tuple[int, FloatArray]] = []
-        self._task: list[tuple[int, TaskReference]] = []
-        #: The torque the plant applied over the tick just recorded: ends the row.
-        self.applied: Callable[[FloatArray], None] = self.tau_applied.append
-
-    @property
-    def row(self) -> int:
-        """Rows ended so far."""
-        return self._tau_applied_blocked + len(self.tau_applied)
-
-    def _flush(self, series: int) -> None:
-        """The pending arrays of one dense series, concatenated into a block."""
-        pending = self._dense[series]
-        if pending:
-            if pending is self.tau_applied:
-                self._tau_applied_blocked += len(pending)
-            self._blocks[series].append(np.concatenate(pending, dtype=float))
-            pending.clear()
-
-    def make_block(self) -> None:
-        """Concatenate the next dense series in turn if it has :data:`_CHUNK` rows pending
-        (at most one concatenation a call)."""
-        series = self._next_block
-        if len(self._dense[series]) >= _CHUNK:
-            self._flush(series)
-            self._next_block = (series + 1) % len(self._dense)
-
-    def record(
-        self,
-        t: float,
-        reading: SensorReading,
-        state: RobotState,
-        reference: Any,
-        command: TorqueCommand,
-    ) -> None:
-        """The row of the tick at ``t``, before the plant steps."""
-        k = len(self.t)
-        # One series a tick, in turn: a tick pays one concatenation (~8 µs), never all.
-        series = k % _CHUNK
-        if series < len(self._dense) and k >= _CHUNK and not self._defer_blocks:
-            self._flush(series)
-        self.t.append(t)
-        if self._truth is not None:
-            true_state = self._truth()
-            self.q.append(true_state.q)
-            self.v.append(true_state.v)
-        self.q_measured.append(reading.q)
-        self.v_measured.append(reading.v)
-        if self.estimated:
-            self.q_estimated.append(state.q)
-            self.v_estimated.append(state.v)
-        kind = type(reference)
-        if kind is JointReference:
-            self.q_ref.append(reference.q)
-            self.v_ref.append(reference.v)
-            self.a_ref.append(reference.a)
-        elif kind is TaskReference:
-            self.q_ref.append(reference.posture)
-            self.v_ref.append(self._zero)
-            self.a_ref.append(self._zero)
-            self._task.append((k, reference))
-        else:
-            self.q_ref.append(self._nan)
-            self.v_ref.append(self._nan)
-            self.a_ref.append(self._nan)
-        self.tau.append(command.tau)
-        if reading.wrench is not None:
-            self._wrench_measured.append((k, reading.wrench))
-        if self._tool_wrench is not None:
-            wrench = self._tool_wrench()
-            if wrench is not self._last_wrench:
-                self._wrench.append((k, wrench))
-                self._last_wrench = wrench
-
-    def finish(
-        self,
-        metadata: dict[str, Any],
-        compute_s: FloatArray,
-        diagnostics: Mapping[str, FloatArray],
-    ) -> RunLog:
-        """The log of the executed ticks, with the servo layer's compute times [s]."""
-        rows, dof = self.row, self.dof
-        for series in range(len(self._dense)):
-            self._flush(series)
-        layout = dict(zip(map(id, self._dense), self._blocks, strict=True))
-
-        def stacked(series: list[FloatArray]) -> FloatArray:
-            blocks = layout.get(id(series))
-            if blocks is None:  # a list made here, not a recorded series
-                blocks = [np.concatenate(series, dtype=float)] if series else []
-            flat = np.concatenate(blocks) if blocks else np.empty(0)
-            if flat.size < rows * dof:  # a series the run did not have: NaN
-                return np.full((rows, dof), np.nan)
-            table: FloatArray = flat[: rows * dof].reshape(rows, dof)
-            return table
-
-        def sparse(entries: list[tuple[int, FloatArray]], width: int, hold: bool) -> FloatArray:
-            table = np.full((rows, width), np.nan)
-            if not entries:
-                return table
-            ends = [k for k, _ in entries[1:]] + [rows] if hold else [k + 1 for k, _ in entries]
-            for (k, value), end in zip(entries, ends, strict=True):
-                table[k:end] = value
-            return table
-
-        task = self._task
-        return RunLog(
-            t=np.array(self.t[:rows], dtype=float),
-            q=stacked(self.q),
-            v=stacked(self.v),
-            q_measured=stacked(self.q_measured),
-            v_measured=stacked(self.v_measured),
-            q_estimated=stacked(self.q_estimated),
-            v_estimated=stacked(self.v_estimated),
-            q_ref=stacked(self.q_ref),
-            v_ref=stacked(self.v_ref),
-            a_ref=stacked(self.a_ref),
-            tau=stacked(self.tau),
-            tau_applied=stacked(self.tau_applied),
-            compute_time=np.asarray(compute_s[:rows], dtype=float),
-            task_position_ref=sparse([(k, r.pose.translation) for k, r in task], 3, False),
-            task_rotation_ref=sparse([(k, r.pose.rotation.ravel()) for k, r in task], 9, False),
-            task_wrench_ref=sparse(
-                [(k, r.wrench) for k, r in task if r.wrench is not None], 6, False
-            ),
-            task_normal=sparse([(k, r.normal) for k, r in task if r.normal is not None], 3, False),
-            wrench=sparse(self._wrench, 6, True),
-            wrench_measured=sparse(self._wrench_measured, 6, False),
-            metadata=metadata,
-            extras={name: np.asarray(value, dtype=float) for name, value in diagnostics.items()},
-        )

@@ -109,15 +109,9 @@ class SafetyController:
         self._hard_lo, self._hard_hi = limits.position_min, limits.position_max
         self._soft_lo_array = limits.position_min + margin
         self._soft_hi_array = limits.position_max - margin
-        # Python lists: one zip over seven floats beats several NumPy reductions per tick.
-        self._fast_bounds = list(
-            zip(
-                self._soft_lo_array.tolist(),
-                self._soft_hi_array.tolist(),
-                (-limits.velocity_max).tolist(),
-                limits.velocity_max.tolist(),
-                strict=True,
-            )
+        # Rows: soft position bounds [rad], then speed bounds [rad/s] (the state checks').
+        self._bounds = np.array(
+            [self._soft_lo_array, self._soft_hi_array, -limits.velocity_max, limits.velocity_max]
         )
         self._force_max_sq = limits.force_max**2
         self._moment_max_sq = limits.moment_max**2
@@ -127,8 +121,9 @@ class SafetyController:
         self._mode = SafetyState.ARMED
         self._trips: list[SafetyTrip] = []
         self._last_tau: FloatArray = self._zero
-        # The kernel's first call in a process loads its machine code: here, not in a tick.
+        # A kernel's first call in a process loads its machine code: here, not in a tick.
         _limit_into(self._zero, self._zero, self._delta_max, self._tau_max, True, np.empty(n))
+        _state_checks(self._zero, self._zero, self._bounds, self._zero, self._zero, self._zero)
         self._last_q: FloatArray = model.home.copy()
         self._last_v: FloatArray = self._zero
         self._last_t = -math.inf
@@ -229,37 +224,22 @@ class SafetyController:
                     f"{self._last_t:.6f} s)",
                 )
         q, v = state.q, state.v
-        qs, vs = q.tolist(), v.tolist()
-        if not math.isfinite(sum(qs) + sum(vs)):
-            name = "q" if not math.isfinite(sum(qs)) else "v"
-            return self._trip(state, TripSource.NON_FINITE, f"state.{name} is not finite: {qs}")
-        # A new finite reading is what the hold acts on should a guard below trip on it.
-        if self._stale == 0:
-            self._last_q, self._last_v, self._good_t, self._good_tick = q, v, t, tick
-        wall: FloatArray | None = None
-        for qi, vi, (lo, hi, vlo, vhi) in zip(qs, vs, self._fast_bounds, strict=True):
-            if not (lo < qi < hi and vlo < vi < vhi):
-                wall = self._joint_guard(state)
-                if wall is None:
-                    return self._trip_pending(state)
-                break
-        wrench = state.wrench
-        if wrench is not None and self._check_wrench:
-            w = wrench.tolist()
-            force_sq = w[0] * w[0] + w[1] * w[1] + w[2] * w[2]
-            moment_sq = w[3] * w[3] + w[4] * w[4] + w[5] * w[5]
-            if not (force_sq <= self._force_max_sq and moment_sq <= self._moment_max_sq):
-                return self._trip(
-                    state,
-                    TripSource.WRENCH_LIMIT,
-                    f"tool wrench |f| = {math.sqrt(force_sq):.4g} N, |m| = "
-                    f"{math.sqrt(moment_sq):.4g} N·m beyond the bounds "
-                    f"{self.limits.force_max:g} N, {self.limits.moment_max:g} N·m",
-                )
-        if not _finite_reference(ref):
-            return self._trip(
-                state, TripSource.NON_FINITE, f"reference at t={ref.t:.6f} s is not finite"
+        if type(ref) is JointReference:
+            checks = _state_checks(q, v, self._bounds, ref.q, ref.v, ref.a)
+        else:  # a task reference: its numbers are checked below, in Python
+            checks = _OTHER_REFERENCE | _state_checks(
+                q, v, self._bounds, self._zero, self._zero, self._zero
             )
+        if state.wrench is not None and self._check_wrench:
+            checks |= _WRENCH
+        wall: FloatArray | None = None
+        if checks:  # something to look at: the guards below, in order
+            screened = self._screen(state, ref, checks, tick)
+            if isinstance(screened, TorqueCommand):
+                return screened
+            wall = screened
+        elif self._stale == 0:  # a new sound reading: what the hold would act on
+            self._last_q, self._last_v, self._good_t, self._good_tick = q, v, t, tick
         try:
             if self._timed:
                 start = self._clock()
@@ -281,11 +261,22 @@ class SafetyController:
                 f"{type(self.inner).__name__}.compute returned {type(tau).__name__} "
                 f"{getattr(tau, 'shape', '')}, expected a {self._shape} torque array",
             )
-        if not math.isfinite(sum(tau.tolist())):
+        if tau.dtype != np.float64:  # one compiled signature: float vectors
+            tau = tau.astype(np.float64)
+        if wall is not None:
+            tau = tau + wall  # finite: the wall is (the state is)
+        # Limited in one compiled call that also says whether the command was finite; the
+        # limited torque is kept only if it is handed out.
+        out = np.empty(self._shape)
+        finite = _limit_into(
+            tau, self._last_tau, self._delta_max, self._tau_max, self._rate_limited, out
+        )
+        if not finite:
+            command_tau = command.tau
             return self._trip(
-                state, TripSource.NON_FINITE, f"command is not finite: {tau.tolist()}"
+                state, TripSource.NON_FINITE, f"command is not finite: {command_tau.tolist()}"
             )
-        if self._overrun_streak >= self.limits.overrun_ticks:
+        if self._timed and self._overrun_streak >= self.limits.overrun_ticks:
             return self._trip(
                 state,
                 TripSource.OVERRUN,
@@ -293,9 +284,50 @@ class SafetyController:
                 f"{self.limits.compute_deadline * 1e6:.0f} µs deadline "
                 f"{self._overrun_streak} ticks in a row",
             )
-        if wall is not None:
-            tau = tau + wall
-        return TorqueCommand(self._limit(tau))
+        self._last_tau = out
+        return TorqueCommand(out)
+
+    def _screen(
+        self, state: RobotState, ref: Reference, checks: int, tick: int
+    ) -> TorqueCommand | FloatArray | None:
+        """The guards for what the state checks found, in order: a trip's torque, the margin
+        band's wall torque, or ``None`` (nothing binds)."""
+        q, v = state.q, state.v
+        if checks & _STATE_WRONG_SIZE:
+            name, wrong = ("state.q", q) if q.shape != self._shape else ("state.v", v)
+            raise DimensionMismatch(name, self._shape, wrong.shape)
+        if checks & (_Q_NOT_FINITE | _V_NOT_FINITE):
+            name = "q" if checks & _Q_NOT_FINITE else "v"
+            message = f"state.{name} is not finite: {q.tolist()}"
+            return self._trip(state, TripSource.NON_FINITE, message)
+        # A new finite reading is what the hold acts on should a guard below trip on it.
+        if self._stale == 0:
+            self._last_q, self._last_v, self._good_t, self._good_tick = q, v, state.t, tick
+        wall: FloatArray | None = None
+        if checks & _IN_MARGIN:
+            wall = self._joint_guard(state)
+            if wall is None:
+                return self._trip_pending(state)
+        if checks & _WRENCH and state.wrench is not None:
+            w = state.wrench.tolist()
+            force_sq = w[0] * w[0] + w[1] * w[1] + w[2] * w[2]
+            moment_sq = w[3] * w[3] + w[4] * w[4] + w[5] * w[5]
+            if not (force_sq <= self._force_max_sq and moment_sq <= self._moment_max_sq):
+                return self._trip(
+                    state,
+                    TripSource.WRENCH_LIMIT,
+                    f"tool wrench |f| = {math.sqrt(force_sq):.4g} N, |m| = "
+                    f"{math.sqrt(moment_sq):.4g} N·m beyond the bounds "
+                    f"{self.limits.force_max:g} N, {self.limits.moment_max:g} N·m",
+                )
+        # A joint reference of the wrong size is the law's to refuse (a trip after it runs);
+        # its numbers are checked here all the same, as a task reference's are.
+        unchecked = checks & (_OTHER_REFERENCE | _REFERENCE_WRONG_SIZE)
+        if checks & _REFERENCE_NOT_FINITE or (unchecked and not _finite_reference(ref)):
+            return self._trip(
+                state, TripSource.NON_FINITE, f"reference at t={ref.t:.6f} s is not finite"
+            )
+        return wall
 
     def diagnostics(self) -> Mapping[str, FloatArray]:
         """The wrapped law's per-tick diagnostics (empty if it declares none)."""
@@ -474,11 +506,12 @@ def _limit_into(
     tau_max: FloatArray,
     rate_limited: bool,
     out: FloatArray,
-) -> None:
+) -> bool:
     """``out = min(max(tau, max(last − δ, −τmax)), min(last + δ, τmax))`` (without the rate
     limit: ``min(max(tau, −τmax), τmax)``): saturation and rate limit in one compiled call
     for six NumPy calls, with NumPy's maximum and minimum (NaN propagates) in the same
-    order, so the same bits."""
+    order, so the same bits. Whether every entry of ``tau`` is finite."""
+    finite = True
     for i in range(tau.shape[0]):
         if rate_limited:
             lower = np.maximum(last[i] - delta[i], -tau_max[i])
@@ -486,6 +519,50 @@ def _limit_into(
         else:
             lower, upper = -tau_max[i], tau_max[i]
         out[i] = np.minimum(np.maximum(tau[i], lower), upper)
+        finite = finite and np.isfinite(tau[i])
+    return finite
+
+
+#: What :func:`_state_checks` found, as bits.
+_Q_NOT_FINITE, _V_NOT_FINITE, _IN_MARGIN, _REFERENCE_NOT_FINITE = 1, 2, 4, 8
+_STATE_WRONG_SIZE, _REFERENCE_WRONG_SIZE = 16, 32
+#: What the layer adds to them: a reference other than a joint one, a wrench to bound.
+_OTHER_REFERENCE, _WRENCH = 64, 128
+
+
+@kernel
+def _state_checks(
+    q: FloatArray,
+    v: FloatArray,
+    bounds: FloatArray,
+    q_ref: FloatArray,
+    v_ref: FloatArray,
+    a_ref: FloatArray,
+) -> int:
+    """The armed layer's per-tick checks in one compiled call, as bits: q or v not finite,
+    a joint not strictly inside its soft position bounds and speed bounds (``bounds``' rows:
+    lower, upper [rad], lower, upper [rad/s]; the margin band's guard then decides), and the
+    joint reference not finite; or that q or v, or the reference, is not of the bounds' size
+    (nothing read beyond an array: compiled code does not check bounds)."""
+    n = bounds.shape[1]
+    if q.shape[0] != n or v.shape[0] != n:
+        return _STATE_WRONG_SIZE
+    found = 0
+    if q_ref.shape[0] != n or v_ref.shape[0] != n or a_ref.shape[0] != n:
+        found = _REFERENCE_WRONG_SIZE
+    for i in range(n):
+        if not np.isfinite(q[i]):
+            found |= _Q_NOT_FINITE
+        if not np.isfinite(v[i]):
+            found |= _V_NOT_FINITE
+        inside = bounds[0, i] < q[i] < bounds[1, i] and bounds[2, i] < v[i] < bounds[3, i]
+        if not inside:
+            found |= _IN_MARGIN
+        if found & _REFERENCE_WRONG_SIZE:
+            continue
+        if not (np.isfinite(q_ref[i]) and np.isfinite(v_ref[i]) and np.isfinite(a_ref[i])):
+            found |= _REFERENCE_NOT_FINITE
+    return found
 
 
 def _finite_reference(ref: Reference) -> bool:
