@@ -15,6 +15,9 @@ them.
 - ``roboctl.batch.warp_plant``: :class:`BatchedWarpPlant`, the same batch on MuJoCo Warp
   (the ``gpu`` extra): on a CUDA device, arrays staying there (torch views without copies);
   on Warp's CPU device for checks on machines without one.
+- ``roboctl.batch.warp_laws``: PD + gravity, computed torque, joint impedance and policy laws
+  as Warp kernels on the Warp plant's device and its worlds' own terms (a closed loop that
+  never leaves the GPU).
 - ``roboctl.batch.torch_env``, ``roboctl.batch.skrl_env``: the batched environment on the Warp
   plant with torch tensors in and out, and skrl's environment interface over it (PPO for
   ``train --backend gpu``).

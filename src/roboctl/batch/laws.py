@@ -27,7 +27,7 @@ another order) — which is what lets a batched sweep give the process pool's re
 from __future__ import annotations
 
 from collections.abc import Callable, Sequence
-from typing import TYPE_CHECKING, NamedTuple, Protocol
+from typing import TYPE_CHECKING, NamedTuple, Protocol, TypeVar, cast
 
 import numpy as np
 from numpy.typing import NDArray
@@ -40,6 +40,7 @@ from roboctl.controllers.joint.hinf import HInfinityController
 from roboctl.controllers.joint.joint_impedance import (
     JointImpedanceFeedforward,
     JointImpedanceGains,
+    check_feedforward,
 )
 from roboctl.controllers.joint.pd_gravity import FrictionVelocity, PDGravityController
 from roboctl.controllers.joint.sliding_mode import SlidingModeController, SwitchingFunction
@@ -211,11 +212,19 @@ def _stacked(name: str, values: Sequence[FloatArray], num_worlds: int, dof: int)
     return array
 
 
+_Gains = TypeVar("_Gains", PDGains, JointImpedanceGains)
+
+
+def per_world_gains(gains: _Gains | Sequence[_Gains], kind: type[_Gains], dof: int) -> list[_Gains]:
+    """One gain set for every world, or one per world, each for ``dof`` joints."""
+    each = [gains] if isinstance(gains, kind) else list(cast(Sequence[_Gains], gains))
+    return [g.for_dof(dof) for g in each]
+
+
 def _pd_gains(
     gains: PDGains | Sequence[PDGains], dynamics: BatchDynamics
 ) -> tuple[FloatArray, FloatArray]:
-    each = [gains] if isinstance(gains, PDGains) else list(gains)
-    each = [g.for_dof(dynamics.dof) for g in each]
+    each = per_world_gains(gains, PDGains, dynamics.dof)
     n, N = dynamics.dof, dynamics.num_worlds
     return _stacked("kp", [g.kp for g in each], N, n), _stacked("kd", [g.kd for g in each], N, n)
 
@@ -316,14 +325,9 @@ class BatchedJointImpedance:
         *,
         feedforward: JointImpedanceFeedforward = JointImpedanceFeedforward.PD_PLUS,
     ) -> None:
-        if not isinstance(feedforward, JointImpedanceFeedforward):
-            raise TypeError(
-                f"feedforward must be a JointImpedanceFeedforward member, got {feedforward!r}; "
-                f"choose one of {', '.join(m.name for m in JointImpedanceFeedforward)}"
-            )
+        check_feedforward(feedforward)
         self.dynamics = dynamics
-        each = [gains] if isinstance(gains, JointImpedanceGains) else list(gains)
-        each = [g.for_dof(dynamics.dof) for g in each]
+        each = per_world_gains(gains, JointImpedanceGains, dynamics.dof)
         n, N = dynamics.dof, dynamics.num_worlds
         self._K = _stacked("stiffness", [g.stiffness for g in each], N, n)
         self._D = _stacked("damping", [g.damping for g in each], N, n)

@@ -31,12 +31,14 @@ from typing import Any, NamedTuple, no_type_check
 import numpy as np
 import warp as wp
 
+from roboctl.batch.laws import per_world_gains
 from roboctl.batch.warp_plant import BatchedWarpPlant
 from roboctl.controllers.gains import PDGains
 from roboctl.controllers.joint.computed_torque import ComputedTorqueController
 from roboctl.controllers.joint.joint_impedance import (
     JointImpedanceFeedforward,
     JointImpedanceGains,
+    check_feedforward,
 )
 from roboctl.controllers.joint.pd_gravity import PDGravityController
 from roboctl.errors import DimensionMismatch
@@ -260,8 +262,7 @@ class _DevicePDLaw:
     """What PD + gravity and computed torque share: PD gains per world on the device."""
 
     def __init__(self, plant: BatchedWarpPlant, gains: PDGains | Sequence[PDGains]) -> None:
-        each = [gains] if isinstance(gains, PDGains) else list(gains)
-        each = [g.for_dof(plant.dof) for g in each]
+        each = per_world_gains(gains, PDGains, plant.dof)
         self.dynamics = DeviceDynamics(plant)
         self._kp = _world_rows("kp", [g.kp for g in each], plant)
         self._kd = _world_rows("kd", [g.kd for g in each], plant)
@@ -325,13 +326,8 @@ class DeviceJointImpedance:
         *,
         feedforward: JointImpedanceFeedforward = JointImpedanceFeedforward.PD_PLUS,
     ) -> None:
-        if not isinstance(feedforward, JointImpedanceFeedforward):
-            raise TypeError(
-                f"feedforward must be a JointImpedanceFeedforward member, got {feedforward!r}; "
-                f"choose one of {', '.join(m.name for m in JointImpedanceFeedforward)}"
-            )
-        each = [gains] if isinstance(gains, JointImpedanceGains) else list(gains)
-        each = [g.for_dof(plant.dof) for g in each]
+        check_feedforward(feedforward)
+        each = per_world_gains(gains, JointImpedanceGains, plant.dof)
         self.dynamics = DeviceDynamics(plant)
         self._K = _world_rows("stiffness", [g.stiffness for g in each], plant)
         self._D = _world_rows("damping", [g.damping for g in each], plant)

@@ -40,6 +40,15 @@ class JointImpedanceFeedforward(enum.Enum):
     tracked with an error that grows with speed (no inertial feedforward)."""
 
 
+def check_feedforward(feedforward: object) -> None:
+    """A one-line TypeError unless ``feedforward`` is a :class:`JointImpedanceFeedforward`."""
+    if not isinstance(feedforward, JointImpedanceFeedforward):
+        raise TypeError(
+            f"feedforward must be a JointImpedanceFeedforward member, got {feedforward!r}; "
+            f"choose one of {', '.join(m.name for m in JointImpedanceFeedforward)}"
+        )
+
+
 @dataclass(frozen=True, kw_only=True)
 class JointImpedanceGains:
     """Joint stiffness and damping (a scalar is used for every joint).
@@ -116,11 +125,7 @@ class JointImpedanceController:
         *,
         feedforward: JointImpedanceFeedforward = JointImpedanceFeedforward.PD_PLUS,
     ) -> None:
-        if not isinstance(feedforward, JointImpedanceFeedforward):
-            raise TypeError(
-                f"feedforward must be a JointImpedanceFeedforward member, got {feedforward!r}; "
-                f"choose one of {', '.join(m.name for m in JointImpedanceFeedforward)}"
-            )
+        check_feedforward(feedforward)
         self.model = model
         self.gains = gains.for_dof(model.dof)
         self.feedforward = feedforward
