@@ -6,6 +6,11 @@ and, with ``--criterion``, PPO's wall time to the error-halving criterion, singl
 batched.
 
 Run: python benchmarks/bench_batch.py [--json] [--quick] [--ppo-steps STEPS] [--criterion]
+     [--task-layer]
+
+``--task-layer`` times the environment's host task layer alone (the plant's step hands back
+a held reading) at 1,024 and 4,096 copies: the bound it puts on a GPU plant's environment
+rate, since the GPU environment runs the same NumPy task code on the host.
 
 The error-halving criterion is the learning tests' (tests/learning/test_training.py,
 tests/batch/test_training.py): planar2 Track, the trained policy's RMS tracking error on the
@@ -158,6 +163,30 @@ def env_rows(budget_s: float) -> list[dict[str, Any]]:
     return rows
 
 
+def task_layer_rows(budget_s: float) -> list[dict[str, Any]]:
+    """The vector environment's host task layer alone (references, observations, rewards,
+    terminations, resets within the step), the physics left out: the plant's step hands back
+    one held reading. What it costs bounds a GPU plant's environment rate from above, since
+    the GPU environment runs this same NumPy code on the host."""
+    config = dataclasses.replace(ENVIRONMENTS["roboctl/Track-v1"], robot="panda")
+    rows: list[dict[str, Any]] = []
+    for count in (1024, 4096):
+        env = BatchedManipulatorEnv(count, config)
+        env.reset(seed=0)
+        held = env.plant.step(np.zeros((count, 7)), config.substeps)
+        env.plant.step = lambda tau, substeps=1, held=held: held  # type: ignore[method-assign]
+        actions = np.random.default_rng(0).uniform(-0.2, 0.2, (count, 7)).astype(np.float32)
+        timing = Timing(lambda e=env, a=actions: e.step_and_reset(a), budget_s)
+        env.close()
+        rows.append({
+            "envs": count,
+            "step_median_us": timing.median_us,
+            "step_p99_us": timing.p99_us,
+            "env_steps_per_s_at_most": count * timing.calls_per_s,
+        })  # fmt: skip
+    return rows
+
+
 def _env_row(envs: int, kind: str, timing: Timing, count: int, single: float) -> dict[str, Any]:
     rate = count * timing.calls_per_s
     return {
@@ -297,6 +326,11 @@ def main() -> None:
         action="store_true",
         help="also time PPO to the error-halving criterion (minutes)",
     )
+    parser.add_argument(
+        "--task-layer",
+        action="store_true",
+        help="also time the environment's host task layer alone at 1,024 and 4,096 copies",
+    )
     args = parser.parse_args()
     budget = 0.3 if args.quick else 1.0
     machine = f"{platform.processor() or platform.machine()}, {os.cpu_count()} cores"
@@ -308,6 +342,7 @@ def main() -> None:
         "env": env_rows(budget),
         "ppo": ppo_rows(args.ppo_steps, budget),
         "criterion": criterion_rows() if args.criterion else [],
+        "task_layer": task_layer_rows(budget) if args.task_layer else [],
     }
     if args.json:
         print(json.dumps(results, indent=2))
@@ -352,6 +387,17 @@ def main() -> None:
             f"{row['vs_single_rigid_body']:.2f}×",
         )
     console.print(env_table)
+    if results["task_layer"]:
+        layer_table = Table(title="panda Track: the host task layer alone (physics left out)")
+        for column in ("envs", "step µs (p99)", "env steps/s at most"):
+            layer_table.add_column(column, justify="right")
+        for row in results["task_layer"]:
+            layer_table.add_row(
+                f"{row['envs']:.0f}",
+                f"{row['step_median_us']:.0f} ({row['step_p99_us']:.0f})",
+                f"{row['env_steps_per_s_at_most']:,.0f}",
+            )
+        console.print(layer_table)
     ppo_table = Table(
         title=f"panda Track: PPO for {args.ppo_steps} env steps; the SB3 VecEnv step it calls"
     )

@@ -15,11 +15,16 @@ Run: python benchmarks/gpu_check.py [--device cuda|cpu] [--json]
    steps of 1 ms (the Track task's control period), for N = 1k, 4k and 16k worlds on CUDA
    (16 and 64 with ``--device cpu``, a smoke run). Per tick: median and p99 of individually
    timed ticks (each synchronised); env steps/s = worlds × ticks / total time; plant steps/s
-   ten times that. Target from issue 17: ≥ 500k env steps/s with 4,096 worlds on one
-   H100-class GPU (reported, not enforced; ``--require-target`` enforces it).
+   ten times that: what the physics and a law allow.
 3. Training: ``train(..., backend=EnvBackend.GPU)`` (skrl's PPO) on the panda Track task with
    1,024 copies for 64 steps each on CUDA (4 copies, 32 steps on the CPU device), then the
-   torch environment's own steps/s (random actions, ended copies reset within the step); then
+   torch environment's own steps/s with 4,096 copies (16 on the CPU device; random actions,
+   ended copies reset within the step): the figure held to issue 17's target, ≥ 500k env
+   steps/s with 4,096 worlds on one H100-class GPU (reported, not enforced;
+   ``--require-target`` enforces it). The environment's task layer (references,
+   observations, rewards, resets) runs on the host in NumPy: on this project's 2-core
+   machine it alone costs about 5 ms a step at 4,096 copies, 640k steps/s at most
+   (``bench_batch.py --task-layer``); then
    the learning tests' criterion (benchmarks/bench_batch.py): 3,000 PPO steps on 8 copies of
    planar2 Track must halve the untrained policy's tracking error (about 50 s on the CPU
    device; measured there: 0.642 -> 0.208 rad).
@@ -146,8 +151,11 @@ def throughput(device: str, count: int, budget_s: float) -> dict[str, Any]:
     }
 
 
-def training(device: str, count: int, steps_per_env: int, budget_s: float) -> dict[str, Any]:
-    """PPO through ``train`` on the GPU backend, then the torch environment's step rate."""
+def training(
+    device: str, count: int, steps_per_env: int, budget_s: float, env_count: int
+) -> dict[str, Any]:
+    """PPO through ``train`` on the GPU backend (``count`` copies), then the torch
+    environment's step rate with ``env_count`` copies (the issue's figure at 4,096)."""
     import torch
 
     from roboctl.batch.torch_env import TorchBatchedEnv
@@ -170,10 +178,10 @@ def training(device: str, count: int, steps_per_env: int, budget_s: float) -> di
             device=device,
         )
         loaded = load_policy(out)  # the policy files roboctl runs without torch
-    env = TorchBatchedEnv(count, config, device=device)
+    env = TorchBatchedEnv(env_count, config, device=device)
     env.reset()
     generator = torch.Generator().manual_seed(0)
-    actions = torch.rand((count, 7), generator=generator).to(env.device) * 0.4 - 0.2
+    actions = torch.rand((env_count, 7), generator=generator).to(env.device) * 0.4 - 0.2
     for _ in range(3):
         env.step(actions)
     ticks = 0
@@ -195,7 +203,8 @@ def training(device: str, count: int, steps_per_env: int, budget_s: float) -> di
         "ppo_steps": result.steps,
         "ppo_wall_s": result.wall_time_s,
         "ppo_env_steps_per_s": result.steps / result.wall_time_s,
-        "env_steps_per_s": count * ticks / total,
+        "env_count": env_count,
+        "env_steps_per_s": env_count * ticks / total,
         "policy_layers": list(loaded.description.layer_sizes),
         "passed": loaded.description.steps == result.steps and halving["steps"] is not None,
     }
@@ -235,12 +244,16 @@ def main() -> int:
             rows.append({"worlds": count, "passed": False, "error": f"{type(e).__name__}: {e}"})
     result["throughput"] = rows
     try:
-        learned = training(args.device, 1024 if cuda else 4, 64 if cuda else 32, budget)
+        learned = training(
+            args.device, 1024 if cuda else 4, 64 if cuda else 32, budget,
+            TARGET_WORLDS if cuda else 16,
+        )  # fmt: skip
     except Exception as e:  # reported like a throughput failure
         learned = {"passed": False, "error": f"{type(e).__name__}: {e}"}
     result["training"] = learned
-    target_rows = [r for r in rows if r["worlds"] == TARGET_WORLDS and "env_steps_per_s" in r]
-    met = bool(target_rows) and target_rows[0]["env_steps_per_s"] >= TARGET_STEPS_PER_S
+    # The target is the panda Track environment's rate (the torch environment, task layer
+    # included) at 4,096 copies; the plant-and-law rows above are what the physics allows.
+    met = learned.get("env_steps_per_s", 0.0) >= TARGET_STEPS_PER_S
     result["target_met"] = met if cuda else None
     passed = result["equivalence"]["passed"] and all(r["passed"] for r in rows)
     passed = passed and learned["passed"]
@@ -272,7 +285,8 @@ def main() -> int:
             f"training (skrl PPO, {learned['envs']} copies, tensors on "
             f"{learned['torch_device']}): {learned['ppo_steps']} steps in "
             f"{learned['ppo_wall_s']:.1f} s = {learned['ppo_env_steps_per_s']:,.0f} steps/s; "
-            f"torch env alone {learned['env_steps_per_s']:,.0f} env steps/s"
+            f"torch env ({learned['env_count']} copies, Track, resets within the step) "
+            f"{learned['env_steps_per_s']:,.0f} env steps/s"
         )
         print(
             f"  error-halving: 3000 steps on 8 copies in {learned['criterion_wall_s']:.1f} s: "
