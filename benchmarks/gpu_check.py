@@ -23,7 +23,7 @@ Run: python benchmarks/gpu_check.py [--device cuda|cpu] [--json]
    steps/s with 4,096 worlds on one H100-class GPU (reported, not enforced;
    ``--require-target`` enforces it). The environment's task layer (references,
    observations, rewards, resets) runs on the host in NumPy: on this project's 2-core
-   machine it alone costs about 5 ms a step at 4,096 copies, 640k steps/s at most
+   machine it alone costs about 4.6 ms a step at 4,096 copies, 700k steps/s at most
    (``bench_batch.py --task-layer``); then
    the learning tests' criterion (benchmarks/bench_batch.py): 3,000 PPO steps on 8 copies of
    planar2 Track must halve the untrained policy's tracking error (about 50 s on the CPU

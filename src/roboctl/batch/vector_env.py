@@ -382,7 +382,13 @@ class _SinusoidRows:
 
     def sample(self, t: NDArray[np.float64]) -> BatchJointReference:
         """Every copy's reference at its own time ``t[i]`` [s]."""
-        r = self._offset + self._gain * np.sin(self._rate * t[:, None] + self._shift)
+        # offset + gain · sin(rate · t + shift), the same operations in the same order, in
+        # place in one fresh array: five (N, 3n) temporaries cost twice the arithmetic.
+        r = np.multiply(self._rate, t[:, None])
+        np.add(r, self._shift, out=r)
+        np.sin(r, out=r)
+        np.multiply(self._gain, r, out=r)
+        np.add(self._offset, r, out=r)
         n = self._n
         return BatchJointReference(q=r[:, :n], v=r[:, n : 2 * n], a=r[:, 2 * n :])
 

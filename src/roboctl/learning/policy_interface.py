@@ -153,10 +153,21 @@ class PolicyInterface:
         Returns:
             (N, observation_size) float32.
         """
-        blocks = (q - self._home, v, q_ref - q, v_ref - v, v_ref, a_ref)
-        scaled = np.concatenate(blocks, axis=1) * self._inverse_scale
+        # The blocks written into one fresh array and scaled and clipped in place: the same
+        # operations as observe's, without a temporary per block.
+        n = self._n
+        scaled = np.empty((q.shape[0], observation_size(n)))
+        np.subtract(q, self._home, out=scaled[:, :n])
+        scaled[:, n : 2 * n] = v
+        np.subtract(q_ref, q, out=scaled[:, 2 * n : 3 * n])
+        np.subtract(v_ref, v, out=scaled[:, 3 * n : 4 * n])
+        scaled[:, 4 * n : 5 * n] = v_ref
+        scaled[:, 5 * n :] = a_ref
+        np.multiply(scaled, self._inverse_scale, out=scaled)
         bound = OBSERVATION_BOUND
-        return np.minimum(np.maximum(scaled, -bound), bound).astype(np.float32)
+        np.maximum(scaled, -bound, out=scaled)
+        np.minimum(scaled, bound, out=scaled)
+        return scaled.astype(np.float32)
 
     def clipped_action(self, action: NDArray[np.floating]) -> FloatArray:
         """``action`` as float64, clipped to [-1, 1]."""
