@@ -305,12 +305,20 @@ def test_a_hijack_from_a_second_socket_is_rejected_and_counted(lockstep):
 def test_a_second_client_of_a_real_server_is_refused_while_the_first_runs(robot_server):
     with UdpRobotLink(robot_server.address, key=robot_server.key, max_missed_states=10**4) as first:
         first.reset(PANDA.home)
-        before = first.step(GRAVITY)
+        first.step(GRAVITY)
+        received = first.statistics.states_received
         second = UdpRobotLink(robot_server.address, key=robot_server.key)
         with second, pytest.raises(RoboctlError, match="serving another client"):
             second.reset(PANDA.home)
-        after = first.step(GRAVITY)
-        assert after.t > before.t  # the first session went on
+        # The first session went on: the server still sends it states. A step on a loaded
+        # machine may time out and extrapolate instead of waiting, so the count is read after
+        # enough steps for the server's next states to have arrived (each waits up to the
+        # link's timeout; a state arrives every 1 ms of the server's clock).
+        for _ in range(200):
+            first.step(GRAVITY)
+            if first.statistics.states_received > received:
+                break
+        assert first.statistics.states_received > received
         stats = first.close()
     assert stats is not None
     assert stats.rejected.peer == 1
