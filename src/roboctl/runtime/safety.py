@@ -261,16 +261,10 @@ class SafetyController:
                 f"{type(self.inner).__name__}.compute returned {type(tau).__name__} "
                 f"{getattr(tau, 'shape', '')}, expected a {self._shape} torque array",
             )
-        if tau.dtype != np.float64:  # one compiled signature: float vectors
-            tau = tau.astype(np.float64)
         if wall is not None:
             tau = tau + wall  # finite: the wall is (the state is)
-        # Limited in one compiled call that also says whether the command was finite; the
-        # limited torque is kept only if it is handed out.
-        out = np.empty(self._shape)
-        finite = _limit_into(
-            tau, self._last_tau, self._delta_max, self._tau_max, self._rate_limited, out
-        )
+        # The limited torque is kept (as the rate limit's next start) only if handed out.
+        out, finite = self._limited(tau)
         if not finite:
             command_tau = command.tau
             return self._trip(
@@ -368,14 +362,21 @@ class SafetyController:
 
     # ----------------------------------------------------------------------- internals
 
-    def _limit(self, tau: FloatArray) -> FloatArray:
-        """Saturate and rate-limit ``tau``; the result is exactly ``tau`` when no bound binds."""
+    def _limited(self, tau: FloatArray) -> tuple[FloatArray, bool]:
+        """``tau`` saturated and rate-limited from the last torque (exactly ``tau`` when no
+        bound binds), and whether ``tau`` was finite; in one compiled call."""
         if tau.dtype != np.float64:  # one compiled signature: float vectors
             tau = tau.astype(np.float64)
         out = np.empty(tau.shape)
-        _limit_into(tau, self._last_tau, self._delta_max, self._tau_max, self._rate_limited, out)
-        self._last_tau = out
-        return out
+        finite = _limit_into(
+            tau, self._last_tau, self._delta_max, self._tau_max, self._rate_limited, out
+        )
+        return out, finite
+
+    def _limit(self, tau: FloatArray) -> FloatArray:
+        """:meth:`_limited`'s torque, kept as the rate limit's next start."""
+        self._last_tau, _ = self._limited(tau)
+        return self._last_tau
 
     def _count_overrun(self, elapsed: float) -> None:
         if elapsed > self.limits.compute_deadline:
