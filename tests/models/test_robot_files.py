@@ -88,6 +88,25 @@ def test_a_continuous_joint_is_an_unbounded_revolute_joint(tmp_path):
     assert metrics["max_joint_error_rad"] < 1e-3
 
 
+def test_an_empty_placeholder_limit_means_unlimited_to_model_and_plant_alike(tmp_path):
+    # CAD exporters leave <limit lower="0" upper="0" effort="0" velocity="0"/> where nobody
+    # filled the limits in. MuJoCo refuses an empty range; the model reads it as no limit.
+    # Both read it the same one way.
+    placeholder = '<limit lower="0" upper="0" effort="0" velocity="0"/>'
+    text = arm_urdf().replace(
+        '<limit lower="-2.5" upper="2.5" effort="100" velocity="5"/>', placeholder, 1
+    )
+    robot = RobotDescription.from_file(write(tmp_path, text))
+    limits = robot.build_model().limits
+    assert (limits.position_min[0], limits.position_max[0]) == (-np.inf, np.inf)
+    assert limits.torque_max[0] == np.inf
+    assert limits.velocity_max[0] == np.inf
+    assert limits.position_max[1] == 2.5  # the other joint's limits are the file's
+    plant = MujocoPlant(robot)
+    assert plant.mj_model.jnt_limited.tolist() == [0, 1]
+    assert check_agreement(robot, warn=False).ok
+
+
 def test_joint_damping_and_friction_become_the_friction_law_of_model_and_plant(tmp_path):
     path = write(tmp_path, arm_urdf(dynamics='<dynamics damping="0.5" friction="0.1"/>'))
     robot = RobotDescription.from_file(path)

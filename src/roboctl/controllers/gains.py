@@ -56,7 +56,8 @@ class PDGains:
         """Torque-unit gains that give each joint, taken alone, the second-order response
         ``ë + 2ζω ė + ω² e = 0``: ``Kp = ω² Mii`` [N·m/rad], ``Kd = 2 ζ ω Mii``
         [N·m·s/rad] with ``Mii`` the diagonal of the mass matrix at ``q`` (default: the
-        model's home pose).
+        model's home pose), lowered where a light coupled mode would move far faster
+        (:func:`gain_inertia`).
 
         Args:
             model: The robot model.
@@ -66,7 +67,7 @@ class PDGains:
         """
         omega = _positive_number("natural_frequency", natural_frequency)
         zeta = _positive_number("damping_ratio", damping_ratio, allow_zero=True)
-        inertia = _inertia_diagonal(model, q)
+        inertia = gain_inertia(model, q)
         return cls(kp=omega**2 * inertia, kd=2.0 * zeta * omega * inertia)
 
     @classmethod
@@ -153,7 +154,54 @@ def _positive_number(field: str, value: float, *, allow_zero: bool = False) -> f
     return _bounded_number(field, value, above=0.0, inclusive=allow_zero)
 
 
-def _inertia_diagonal(model: RobotModel, q: ArrayLike | None = None) -> FloatArray:
-    """``diag M(q)`` [kg·m²] at ``q`` (default: the home pose): the per-joint inertia that
-    scales torque gains, as in :meth:`PDGains.critically_damped`."""
-    return np.diag(model.mass_matrix(model.home if q is None else q)).copy()
+#: How much faster than one joint alone any coupled mode of the arm may move under gains
+#: scaled by :func:`gain_inertia`. On the built-in arms the diagonal of ``M`` stays within
+#: it (the panda's fastest mode is 2.2×, the iiwa's 13.6×). At the default ``ω = 20`` rad/s
+#: a PD's fastest pole is then at most ``2ζω·16 = 640`` rad/s, 0.64 of the 1 kHz sampling
+#: limit's 2 (explicit update: ``dt·λ(M⁻¹Kd) < 2``).
+MODE_SPEED_UP_MAX = 16.0
+
+
+def gain_inertia(model: RobotModel, q: ArrayLike | None = None) -> FloatArray:
+    """The per-joint inertia [kg·m² or kg] that scales torque gains at ``q`` (default: home):
+    ``diag M(q)``, lowered on the joints of any coupled mode that would move more than
+    :data:`MODE_SPEED_UP_MAX` times faster than one joint alone.
+
+    Gains ``K = k·D`` with a diagonal ``D`` act on the arm's modes, the generalised
+    eigenvectors of ``(D, M)``: mode ``j`` sees ``k·λⱼ`` (:func:`mode_speed_ups`). With
+    ``D = diag M`` one joint alone sees ``k``, but two joints in line that turn against each
+    other move almost nothing (the xArm7 at its home, joints 1 and 3 in line: ``λ = 101``),
+    so that mode is driven a hundred times faster and a loop sampled at 1 kHz goes unstable.
+    The scale is then ``Dᵢ = min(Mᵢᵢ, c / (M⁻¹)ᵢᵢ)``, with ``1/(M⁻¹)ᵢᵢ`` the inertia joint
+    ``i`` shows when the others move freely, and ``c`` the largest that keeps every
+    ``λⱼ ≤`` :data:`MODE_SPEED_UP_MAX` (by bisection: ``λ`` grows with ``c``, and
+    ``c = MODE_SPEED_UP_MAX / n`` always holds it, since ``M^-½ D M^-½`` is then positive
+    with a trace of at most ``c·n``).
+    Joints outside the light mode keep ``Mᵢᵢ``.
+    """
+    mass = model.mass_matrix(model.home if q is None else q)
+    diagonal: FloatArray = np.diag(mass).copy()
+    if mode_speed_ups(mass, diagonal)[-1] <= MODE_SPEED_UP_MAX:
+        return diagonal
+    effective = 1.0 / np.diag(np.linalg.inv(mass))  # 1 / (M⁻¹)ᵢᵢ
+    low = MODE_SPEED_UP_MAX / mass.shape[0]  # always within the bound (see above)
+    high = float(np.max(diagonal / effective))  # the plain diagonal, beyond it
+    for _ in range(60):  # to 1e-18 of the range: far below the inertias' own precision
+        middle = 0.5 * (low + high)
+        scale = np.minimum(diagonal, middle * effective)
+        if mode_speed_ups(mass, scale)[-1] <= MODE_SPEED_UP_MAX:
+            low = middle
+        else:
+            high = middle
+    lowered: FloatArray = np.minimum(diagonal, low * effective)
+    return lowered
+
+
+def mode_speed_ups(mass: FloatArray, scale: FloatArray) -> FloatArray:
+    """``λ(M⁻¹D)`` [-], ascending: how much faster (or slower) than one joint alone each mode of
+    an arm with mass matrix ``M`` moves under gains scaled by the diagonal ``D = scale``
+    (see :func:`gain_inertia`)."""
+    # λ(M⁻¹D) = λ(L⁻¹ D L⁻ᵀ) with M = L Lᵀ: a symmetric eigenproblem.
+    inverse_factor = np.linalg.inv(np.linalg.cholesky(mass))
+    symmetric = (inverse_factor * scale) @ inverse_factor.T
+    return np.asarray(np.linalg.eigvalsh(symmetric), dtype=float)

@@ -419,7 +419,10 @@ def _guarded(
     F/T range (a law that learns over trials too: the trials drive the learner inside)."""
     try:
         limits = SafetyLimits.from_model(
-            model, force_sensor=force_sensor, compute_deadline=compute_deadline
+            model,
+            force_sensor=force_sensor,
+            compute_deadline=compute_deadline,
+            control_period=period,
         )
     except ValueError as e:
         raise ScenarioError([f"controller.control_period: {_first_line(e)}"]) from e

@@ -544,6 +544,20 @@ def _symmetric(upper: FloatArray) -> FloatArray:
 _LOWER_INDICES: dict[int, tuple[np.ndarray, np.ndarray]] = {}
 
 
+def parsed_position_limits(model: pin.Model) -> tuple[FloatArray, FloatArray]:
+    """The file's joint position limits [rad or m], ``∓inf`` where it sets none.
+
+    Parsers report "no limit" as ±max float or as an empty range: ``lower = upper = 0`` is
+    also how CAD exporters leave a ``<limit>`` they did not fill in, and a joint that cannot
+    move at all would be a fixed joint. The model and the MuJoCo plant read limits this one
+    way, so the two never disagree on which joints are limited.
+    """
+    lo = np.asarray(model.lowerPositionLimit, dtype=float)
+    hi = np.asarray(model.upperPositionLimit, dtype=float)
+    unlimited = ~(lo < hi) | (np.abs(lo) > 1e10) | (np.abs(hi) > 1e10)
+    return np.where(unlimited, -np.inf, lo), np.where(unlimited, np.inf, hi)
+
+
 def _limits_from_pinocchio(model: pin.Model) -> JointLimits:
     n = model.nv
     inf = np.full(n, np.inf)
@@ -553,12 +567,7 @@ def _limits_from_pinocchio(model: pin.Model) -> JointLimits:
         values = np.asarray(values, dtype=float)
         return np.where((values > 0) & (values < 1e10), values, np.inf)
 
-    lo = np.asarray(model.lowerPositionLimit, dtype=float)
-    hi = np.asarray(model.upperPositionLimit, dtype=float)
-    # Parsers report "no limit" as ±max float or as an empty range (0, 0).
-    unlimited = ~(lo < hi) | (np.abs(lo) > 1e10) | (np.abs(hi) > 1e10)
-    lo = np.where(unlimited, -np.inf, lo)
-    hi = np.where(unlimited, np.inf, hi)
+    lo, hi = parsed_position_limits(model)
     return JointLimits(
         position_min=lo,
         position_max=hi,

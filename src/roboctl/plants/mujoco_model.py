@@ -35,6 +35,7 @@ import pinocchio as pin
 from roboctl.errors import RobotDescriptionError, RobotFileWarning
 from roboctl.models.description import RobotDescription
 from roboctl.models.packages import PackageResolver
+from roboctl.models.robot_model import parsed_position_limits
 from roboctl.models.urdf import CollisionShape
 from roboctl.types import FloatArray
 
@@ -160,8 +161,9 @@ def _add_joint(body: mujoco.MjsBody, model: pin.Model, j: int) -> None:
     axis = joint_axis(model, j)
     revolute = joint.shortname().startswith("JointModelR")
     index = joint.idx_q
-    lo, hi = float(model.lowerPositionLimit[index]), float(model.upperPositionLimit[index])
-    limited = np.isfinite(lo) and np.isfinite(hi) and abs(lo) < 1e10 and abs(hi) < 1e10
+    lower, upper = parsed_position_limits(model)
+    lo, hi = float(lower[index]), float(upper[index])
+    limited = bool(np.isfinite(lo) and np.isfinite(hi))
     body.add_joint(
         name=model.names[j],
         type=mujoco.mjtJoint.mjJNT_HINGE if revolute else mujoco.mjtJoint.mjJNT_SLIDE,

@@ -141,7 +141,7 @@ class RobotServer:
             friction=description.friction if friction else None,
         )
         self.model = description.build_model()
-        self._damping = SafetyLimits.from_model(self.model).hold_damping
+        self._damping = SafetyLimits.from_model(self.model, control_period=timestep).hold_damping
         limits = self.model.limits
         self._q_min, self._q_max = limits.position_min, limits.position_max
         self._v_max = limits.velocity_max

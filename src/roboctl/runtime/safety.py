@@ -63,7 +63,8 @@ class SafetyController:
     Args:
         inner: The controller to guard; ``requires`` is the instance's ``inner.requires``.
         model: The robot model (for the safe hold's gravity term).
-        limits: Bounds to enforce; ``SafetyLimits.from_model(model)`` by default.
+        limits: Bounds to enforce; ``SafetyLimits.from_model(model)`` (at
+            ``control_period``) by default.
         control_period: Tick period [s] the torque-rate limit is applied over.
         clock: Wall clock [s] timing ``compute`` against the deadline.
 
@@ -85,13 +86,14 @@ class SafetyController:
             raise TypeError(f"inner must be a Controller, got {type(inner).__name__}")
         if inner.dof != model.dof:
             raise DimensionMismatch("inner controller joints", (model.dof,), (inner.dof,))
-        limits = SafetyLimits.from_model(model) if limits is None else limits
-        if limits.dof != model.dof:
-            raise DimensionMismatch("safety limits", (model.dof,), (limits.dof,))
         if not (math.isfinite(control_period) and control_period > 0):
             raise ValueError(
                 f"control_period must be a positive number of seconds, got {control_period}"
             )
+        if limits is None:
+            limits = SafetyLimits.from_model(model, control_period=control_period)
+        if limits.dof != model.dof:
+            raise DimensionMismatch("safety limits", (model.dof,), (limits.dof,))
         self.inner = inner
         self.model = model
         self.limits = limits

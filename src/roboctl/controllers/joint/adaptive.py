@@ -30,7 +30,12 @@ import numpy as np
 from roboctl._numba import kernel
 from roboctl._validation import ArrayLike, as_vector, check_state, positive_period
 from roboctl.controllers.controller import Capability
-from roboctl.controllers.gains import _broadcast_fields, _gain_vector, _positive_number
+from roboctl.controllers.gains import (
+    _broadcast_fields,
+    _gain_vector,
+    _positive_number,
+    gain_inertia,
+)
 from roboctl.controllers.joint._polarised import PolarisedDynamics
 from roboctl.controllers.joint.pd_gravity import _check_sizes, _size_error
 from roboctl.controllers.references import joint_reference
@@ -225,7 +230,9 @@ class AdaptiveGains:
 
         With exact parameters, each joint taken alone obeys ``Mᵢᵢ ṡ = −K_D s``: ``s`` decays
         at twice the bandwidth at which ``e`` follows ``s``, so the error response is
-        well damped. ``Mᵢᵢ`` is the mass-matrix diagonal at ``q`` (default: home).
+        well damped. ``Mᵢᵢ`` is the mass-matrix diagonal at ``q`` (default: home), lowered
+        where a light coupled mode would move far faster
+        (:func:`~roboctl.controllers.gains.gain_inertia`).
 
         The default ``Γ = γ I`` is scaled to the arm: ``γ = 2000 / λ_max(Σ_k Y_kᵀ K_D⁻¹ Y_k)``
         over a reference excitation (gravity at ``q``, and a 1 rad/s² acceleration of each
@@ -240,7 +247,7 @@ class AdaptiveGains:
         """
         bandwidth = _positive_number("bandwidth", bandwidth)
         q = model.home if q is None else model.check_q(q)
-        damping = 2.0 * bandwidth * np.diag(model.mass_matrix(q))
+        damping = 2.0 * bandwidth * gain_inertia(model, q)
         if adaptation_gain is None:
             n = model.dof
             zeros = np.zeros(n)

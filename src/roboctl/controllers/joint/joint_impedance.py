@@ -14,9 +14,9 @@ from roboctl.controllers.controller import Capability
 from roboctl.controllers.gains import (
     _broadcast_fields,
     _gain_vector,
-    _inertia_diagonal,
     _matching_sizes,
     _positive_number,
+    gain_inertia,
 )
 from roboctl.controllers.joint._polarised import PolarisedDynamics
 from roboctl.controllers.joint.pd_gravity import _check_sizes, _size_error
@@ -92,7 +92,7 @@ class JointImpedanceGains:
         """
         omega = _positive_number("natural_frequency", natural_frequency)
         zeta = _positive_number("damping_ratio", damping_ratio, allow_zero=True)
-        inertia = _inertia_diagonal(model, q)
+        inertia = gain_inertia(model, q)
         return cls(stiffness=omega**2 * inertia, damping=2.0 * zeta * omega * inertia)
 
     @classmethod

@@ -14,9 +14,10 @@ from roboctl.controllers.controller import Capability
 from roboctl.controllers.gains import (
     _broadcast_fields,
     _gain_vector,
-    _inertia_diagonal,
     _matching_sizes,
     _positive_number,
+    gain_inertia,
+    mode_speed_ups,
 )
 from roboctl.controllers.joint.pd_gravity import _size_error
 from roboctl.controllers.references import joint_reference
@@ -77,12 +78,19 @@ class PIDGains:
         cls, model: RobotModel, *, natural_frequency: float = 20.0, q: FloatArray | None = None
     ) -> PIDGains:
         """Gains that place the three closed-loop poles of each joint, taken alone with
-        inertia ``Mii`` (mass-matrix diagonal at ``q``, default home), at ``−ω``:
-        ``Mii s³ + Kd s² + Kp s + Ki = Mii (s + ω)³``, so ``Kp = 3ω² Mii``, ``Ki = ω³ Mii``,
-        ``Kd = 3ω Mii``. The velocity filter sits 25× above, ``Tf = 1/(25ω)`` (2 ms at the
-        default ω = 20 rad/s, a few degrees of phase at crossover), and back-calculation
-        tracks with ``Kt = 1/√(Ti·Td) = ω/√3`` (Åström & Hägglund's rule). At 1 kHz,
-        ``Kd dt / Mii = 0.06``: far from the sampling limit.
+        inertia ``Mii`` (mass-matrix diagonal at ``q``, default home; lowered where a light
+        coupled mode would move far faster, :func:`~roboctl.controllers.gains.gain_inertia`),
+        at ``−ω``: ``Mii s³ + Kd s² + Kp s + Ki = Mii (s + ω)³``, so ``Kp = 3ω² Mii``,
+        ``Ki = ω³ Mii``, ``Kd = 3ω Mii``. The velocity filter sits 25× above,
+        ``Tf = 1/(25ω)`` (2 ms at the default ω = 20 rad/s, a few degrees of phase at
+        crossover), and back-calculation tracks with ``Kt = 1/√(Ti·Td) = ω/√3`` (Åström &
+        Hägglund's rule). At 1 kHz, ``dt·λ(M⁻¹Kd) ≤ 0.06·16 ≈ 1`` on every arm, inside the
+        sampling limit of 2 (one joint alone: 0.06).
+
+        On the coupled arm, mode ``j`` has ``s³ + 3ωλⱼ s² + 3ω²λⱼ s + ω³λⱼ``
+        (:func:`~roboctl.controllers.gains.mode_speed_ups`), stable only for ``λⱼ > 1/9``
+        (Routh). ``Ki`` is lowered by ``3 λ_min`` where the slowest mode has ``λ_min < 1/3``,
+        which keeps a margin of three.
 
         Args:
             model: The robot (its inertia sets the torque scale).
@@ -90,10 +98,14 @@ class PIDGains:
             q: Configuration [rad] whose inertia sets the scale.
         """
         omega = _positive_number("natural_frequency", natural_frequency)
-        inertia = _inertia_diagonal(model, q)
+        q = model.home if q is None else model.check_q(q)
+        inertia = gain_inertia(model, q)
+        # With Ki = β ω³ D, mode j is stable for β < 9 λⱼ (Routh; see above): β = 3 λ_min.
+        slowest = float(mode_speed_ups(model.mass_matrix(q), inertia)[0])
+        integral = min(1.0, 3.0 * slowest)
         return cls(
             kp=3.0 * omega**2 * inertia,
-            ki=omega**3 * inertia,
+            ki=integral * omega**3 * inertia,
             kd=3.0 * omega * inertia,
             derivative_time_constant=np.full(model.dof, 1.0 / (25.0 * omega)),
             tracking_gain=np.full(model.dof, omega / math.sqrt(3.0)),

@@ -17,7 +17,6 @@ from roboctl.controllers.gains import (
     _broadcast,
     _broadcast_fields,
     _gain_vector,
-    _inertia_diagonal,
     _matching_sizes,
     _positive_number,
 )
@@ -171,7 +170,9 @@ class SlidingModeGains:
             _gain_vector("unmodelled_torque", unmodelled_torque, allow_zero=True),
             dof,
         )
-        inertia = _inertia_diagonal(model)
+        # The layer's width is set on the plain diagonal (the claim |e| ≤ φ/λ is per joint);
+        # gain_inertia's lowered scale would widen it faster than K grows on a light mode.
+        inertia = np.diag(model.mass_matrix(model.home)).copy()
         layer_per_gain = 1.0 / (_LAYER_TO_SURFACE_BANDWIDTH * lam * inertia)  # φ / K
         switching_gain, converged = np.zeros(dof), False
         for _ in range(_MAX_ROUNDS):

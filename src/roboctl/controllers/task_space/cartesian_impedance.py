@@ -13,9 +13,9 @@ from roboctl.controllers.controller import Capability
 from roboctl.controllers.gains import (
     _broadcast_fields,
     _gain_vector,
-    _inertia_diagonal,
     _matching_sizes,
     _positive_number,
+    gain_inertia,
 )
 from roboctl.controllers.references import task_reference
 from roboctl.controllers.task_space._gains import critical_damping, task_matrix
@@ -131,7 +131,7 @@ class CartesianImpedanceGains:
             damping[:, rows] = 0.0
             damping[rows, rows] = linear
         redundant = model.dof > axes.count
-        inertia = _inertia_diagonal(model, configuration)
+        inertia = gain_inertia(model, configuration)
         return cls(
             stiffness=stiffness,
             damping=damping,

@@ -5,7 +5,7 @@ from __future__ import annotations
 import numpy as np
 
 from roboctl._validation import ArrayLike, broadcast_vector
-from roboctl.controllers.gains import _inertia_diagonal, _positive_number
+from roboctl.controllers.gains import _positive_number, gain_inertia
 from roboctl.errors import InvalidGains
 from roboctl.models.robot_model import DynamicsTerms, RobotModel
 from roboctl.types import FloatArray, RobotState, TaskReference
@@ -51,7 +51,7 @@ class JointLimitAvoidance:
         width = np.where(self._active, hi - lo, 1.0)
         rho0 = _positive_vector("margin", margin, n)
         self.margin = np.minimum(rho0, 0.25 * width)
-        inertia = _inertia_diagonal(model)
+        inertia = gain_inertia(model)
         omega = 10.0
         self.stiffness = (
             omega**2 * inertia * self.margin**2 / 4.0
