@@ -231,7 +231,10 @@ def _ilc(context: BuildContext) -> BuiltController:
 def _cartesian_impedance(context: BuildContext) -> BuiltController:
     axes = context.axes
     gains = with_overrides(
-        CartesianImpedanceGains.defaults(context.model, axes=axes), context.gains
+        CartesianImpedanceGains.defaults(
+            context.model, axes=axes, control_period=context.control_period
+        ),
+        context.gains,
     )
     return BuiltController(CartesianImpedanceController(context.model, gains, axes=axes), gains)
 
@@ -253,7 +256,11 @@ def _admittance(context: BuildContext) -> BuiltController:
     inner = CartesianImpedanceController(
         context.model,
         CartesianImpedanceGains.critically_damped(
-            context.model, translational_stiffness=2e4, rotational_stiffness=1e3, axes=axes
+            context.model,
+            translational_stiffness=2e4,
+            rotational_stiffness=1e3,
+            axes=axes,
+            control_period=context.control_period,
         ),
         coriolis=CoriolisCompensation.CORIOLIS,
         axes=axes,
@@ -300,7 +307,12 @@ def _policy(context: BuildContext) -> BuiltController:
 
 def _hybrid(context: BuildContext) -> BuiltController:
     # The target force and the surface normal come with the task reference, tick by tick.
-    gains = with_overrides(HybridGains.defaults(context.model), context.gains)
+    gains = with_overrides(
+        HybridGains.defaults(
+            context.model, control_period=context.control_period, axes=context.axes
+        ),
+        context.gains,
+    )
     controller = HybridForcePositionController(
         context.model, gains, control_period=context.control_period, axes=context.axes
     )

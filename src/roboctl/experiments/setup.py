@@ -29,7 +29,7 @@ import roboctl
 from roboctl.controllers.controller import Controller
 from roboctl.controllers.joint.ilc import LearnedFeedforwardController
 from roboctl.controllers.joint.ilc_update import IterativeLearningUpdate
-from roboctl.controllers.task_space.task_axes import TaskAxes
+from roboctl.controllers.task_space.task_axes import TaskAxes, default_task_axes
 from roboctl.errors import CapabilityMissing, InvalidGains, RoboctlError, UnknownName
 from roboctl.estimators.estimator import Estimator
 from roboctl.estimators.finite_difference import (
@@ -108,6 +108,11 @@ MOTION_RATE_MAX_HZ = 500.0
 #: Share of a run with a joint's torque at its limit past which the run is reported as
 #: saturated (a gain too high for the arm: the law is then a bang-bang one, not itself).
 SATURATED_SHARE = 0.5
+#: Smallest singular value of the home posture's task Jacobian relative to its largest (the
+#: angular rows scaled by the tool's distance from the base, so that both are in metres)
+#: below which the home is at a singularity for a task-space law: a stretched arm, or two
+#: wrist axes in line (the UR files at q = 0).
+SINGULAR_HOME_RATIO = 1e-2
 
 
 class SetupResult(NamedTuple):
@@ -309,6 +314,12 @@ def build_setup(
             )
     except (RoboctlError, ValueError) as e:
         raise ScenarioError([f"reference: {_first_line(e)}"]) from e
+    singular = None
+    if task is not None:
+        axes = _task_axes(s.controller.task_axes) or default_task_axes(model.dof)
+        singular = singular_home_warning(model, axes, midpoint=description.home is None)
+        if singular is not None:
+            logger.warning("%s", singular)
     timestep = s.plant.timestep / CONTACT_SUBSTEPS if contact else s.plant.timestep
     # A force sensor on every task run of the realistic plant: the F/T laws need one.
     force_sensor = None
@@ -390,6 +401,7 @@ def build_setup(
                 "gains": gain_values(built.gains),
                 "scenario": s.to_toml(),
                 "roboctl_version": roboctl.__version__,
+                "home_singularity_warning": singular,
             },
         )
     except CapabilityMissing as e:
@@ -461,6 +473,33 @@ def saturation_warning(log: RunLog, model: RobotModel, name: str) -> str | None:
     return (
         f"{name}: torque at its limit for most of the run ({joints} of the ticks); the gains "
         "are too high for this robot's torque limits, lower them"
+    )
+
+
+def singular_home_warning(model: RobotModel, axes: TaskAxes, *, midpoint: bool) -> str | None:
+    """One line when the home posture is at a singularity of the tool frame for a task on
+    ``axes`` (see :data:`SINGULAR_HOME_RATIO`), where task-space laws cannot track; ``None``
+    otherwise.
+
+    Args:
+        model: The robot, at its home posture ``model.home`` [rad].
+        axes: The task coordinates the law controls.
+        midpoint: Whether the home is the middle of the joint limits (none was given).
+    """
+    jacobian = model.frame_jacobian_world(model.home)[axes.rows].copy()
+    if axes.has_orientation:
+        reach = float(np.linalg.norm(model.frame_pose(model.home).translation))
+        jacobian[3:] *= reach if reach > 1e-3 else 1.0
+    singular_values = np.linalg.svd(jacobian, compute_uv=False)
+    ratio = float(singular_values[-1] / singular_values[0]) if singular_values[0] > 0 else 0.0
+    if ratio >= SINGULAR_HOME_RATIO:
+        return None
+    where = "the middle of the joint limits, as no home was given" if midpoint else "its home"
+    return (
+        f"{model.name}'s home posture ({where}) is at a singularity of its tool frame "
+        f"{model.tool_frame!r} for a {axes.value} task (its Jacobian's smallest singular "
+        f"value is {ratio:.1e} of the largest): task-space laws cannot track there; give a posture "
+        "away from it with --set robot.home=[...] or [robot] home = [...]"
     )
 
 

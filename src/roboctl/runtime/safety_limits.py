@@ -7,8 +7,8 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from roboctl._validation import ArrayLike
-from roboctl.controllers.gains import gain_inertia
+from roboctl._validation import ArrayLike, positive_period
+from roboctl.controllers.sampling import joint_damping_max, joint_stiffness_max
 from roboctl.errors import DimensionMismatch
 from roboctl.models.robot_model import RobotModel
 from roboctl.plants.force_sensor import RATED_FORCE, RATED_MOMENT, ForceTorqueSensor
@@ -23,16 +23,6 @@ _FALLBACK_DAMPING = 1.0
 #: Hold damping as a fraction of ``torque_max / velocity_max``: a joint at its top speed is
 #: braked by a fifth of its torque, so the hold decelerates without saturating.
 _DAMPING_FRACTION = 0.2
-#: Least control periods in which the hold takes a joint's speed, the joint alone, down by
-#: a factor e (its damping at most ``gain_inertia / (32 dt)``). The arm's fastest coupled
-#: mode, at most 16 times faster (:func:`~roboctl.controllers.gains.gain_inertia`), then has
-#: ``dt·λ(M⁻¹D) ≤ 0.5``: a quarter of the limit of 2 past which the sampled hold itself
-#: would shake the arm (on a light wrist, a fifth of the torque over the speed is that).
-_HOLD_TIME_CONSTANT_TICKS = 32.0
-#: Least control periods per radian of the wall's ring, the joint alone (its stiffness at
-#: most ``gain_inertia / (8 dt)²``): the fastest coupled mode, at most 4 times the
-#: frequency, then has ``ω·dt ≤ 0.5``.
-_WALL_PERIOD_TICKS = 8.0
 
 _VECTORS = (
     "torque_max",
@@ -160,11 +150,10 @@ class SafetyLimits:
         are the model's. The wall stiffness makes the wall ask for the joint's full torque at
         the hard limit (``torque_max / margin``; 100 N·m where the torque is unlimited); the
         hold damping is ``0.2 · torque_max / velocity_max`` (1 N·m·s/rad where either is
-        unpublished). Both are capped by the joint's inertia so that the loop sampled at
-        ``control_period`` stays well inside its stability limit: the wall rings at most at
-        ``1/(8 dt)`` rad/s and the hold damps at most at ``1/(32 dt)`` 1/s, each joint alone,
-        with the inertia of :func:`~roboctl.controllers.gains.gain_inertia` (on a light wrist
-        the torque-based values would shake the arm apart). The tool wrench bounds are the
+        unpublished). Both are capped by what the loop sampled at ``control_period`` can hold
+        on this arm (:func:`~roboctl.controllers.sampling.joint_stiffness_max`,
+        :func:`~roboctl.controllers.sampling.joint_damping_max`): on a light wrist the
+        torque-based values would shake the arm apart. The tool wrench bounds are the
         force sensor's rated range: an F/T reading beyond it is an overload (a collision, a
         spike), never a contact to regulate.
 
@@ -187,10 +176,7 @@ class SafetyLimits:
             control_period: Period [s] the safety layer runs at, which bounds how stiff the
                 wall and the hold may be.
         """
-        if not (math.isfinite(control_period) and control_period > 0):
-            raise ValueError(
-                f"control_period must be a positive number of seconds, got {control_period}"
-            )
+        period = positive_period(control_period)
         limits = model.limits
         n = model.dof
         if position_margin is None:
@@ -215,9 +201,8 @@ class SafetyLimits:
         with np.errstate(invalid="ignore"):  # inf / inf where neither is published
             ratio = limits.torque_max / limits.velocity_max
         damping = np.where(np.isfinite(ratio), _DAMPING_FRACTION * ratio, _FALLBACK_DAMPING)
-        inertia = gain_inertia(model)
-        stiffness = np.minimum(stiffness, inertia / (_WALL_PERIOD_TICKS * control_period) ** 2)
-        damping = np.minimum(damping, inertia / (_HOLD_TIME_CONSTANT_TICKS * control_period))
+        stiffness = np.minimum(stiffness, joint_stiffness_max(model, period))
+        damping = np.minimum(damping, joint_damping_max(model, period))
         rated_force = RATED_FORCE if force_sensor is None else force_sensor.rated_force
         rated_moment = RATED_MOMENT if force_sensor is None else force_sensor.rated_moment
         return cls(

@@ -18,6 +18,11 @@ from roboctl.controllers.gains import (
     gain_inertia,
 )
 from roboctl.controllers.references import task_reference
+from roboctl.controllers.sampling import (
+    joint_damping_max,
+    joint_stiffness_max,
+    task_stiffness_max,
+)
 from roboctl.controllers.task_space._gains import critical_damping, task_matrix
 from roboctl.controllers.task_space._kernels import cartesian_impedance_torque, workspace
 from roboctl.controllers.task_space.task_axes import TaskAxes, check_task_axes, task_block
@@ -93,12 +98,19 @@ class CartesianImpedanceGains:
         nullspace_frequency: float = 5.0,
         q: ArrayLike | None = None,
         axes: TaskAxes = TaskAxes.FULL,
+        control_period: float | None = None,
     ) -> CartesianImpedanceGains:
         """Diagonal ``K`` and the damping that gives every mode of ``Λ ë + D ė + K e = 0``
         the ratio ``ζ``, with ``Λ`` the tool's operational-space inertia at ``q`` (default:
         the model's home pose). For arms redundant for the task (more joints than task
         coordinates) the posture gains are ``Kn = ω_n² Mii``, ``Dn = 2 ω_n Mii``; zero
         otherwise.
+
+        With a ``control_period``, each stiffness is at most what a loop sampled at that
+        period can hold on this arm (:func:`~roboctl.controllers.sampling.task_stiffness_max`,
+        and for the posture :func:`~roboctl.controllers.sampling.joint_stiffness_max` and
+        ``joint_damping_max``): a tool that turns about a light wrist axis gets a softer
+        rotational spring than asked for, and the damping follows it.
 
         For a position-only task (``axes=TaskAxes.POSITION``) the linear block of ``D`` is
         matched to the 3×3 position-task inertia (the one the law then sees) and the
@@ -113,6 +125,7 @@ class CartesianImpedanceGains:
             nullspace_frequency: ``ω_n`` [rad/s] of the posture spring, non-negative.
             q: Configuration [rad] whose inertia sets the damping.
             axes: The task coordinates the gains are for.
+            control_period: Period [s] the law runs at; ``None`` caps nothing.
         """
         k_t = _positive_number("translational_stiffness", translational_stiffness)
         k_r = _positive_number("rotational_stiffness", rotational_stiffness)
@@ -120,6 +133,9 @@ class CartesianImpedanceGains:
         omega_n = _positive_number("nullspace_frequency", nullspace_frequency, allow_zero=True)
         axes = check_task_axes(axes)
         configuration = model.home if q is None else model.check_q(q)
+        if control_period is not None:
+            k_t_max, k_r_max = task_stiffness_max(model, control_period, configuration)
+            k_t, k_r = min(k_t, k_t_max), min(k_r, k_r_max)
         terms = model.at(configuration)
         stiffness = np.diag([k_t] * 3 + [k_r] * 3)
         damping = critical_damping(stiffness, terms.operational_space().Lambda, zeta)
@@ -132,22 +148,36 @@ class CartesianImpedanceGains:
             damping[rows, rows] = linear
         redundant = model.dof > axes.count
         inertia = gain_inertia(model, configuration)
+        posture_stiffness, posture_damping = omega_n**2 * inertia, 2.0 * omega_n * inertia
+        if control_period is not None:
+            posture_stiffness = np.minimum(
+                posture_stiffness, joint_stiffness_max(model, control_period, configuration)
+            )
+            posture_damping = np.minimum(
+                posture_damping, joint_damping_max(model, control_period, configuration)
+            )
         return cls(
             stiffness=stiffness,
             damping=damping,
-            nullspace_stiffness=omega_n**2 * inertia if redundant else np.zeros(1),
-            nullspace_damping=2.0 * omega_n * inertia if redundant else np.zeros(1),
+            nullspace_stiffness=posture_stiffness if redundant else np.zeros(1),
+            nullspace_damping=posture_damping if redundant else np.zeros(1),
         )
 
     @classmethod
     def defaults(
-        cls, model: RobotModel, *, axes: TaskAxes = TaskAxes.FULL
+        cls,
+        model: RobotModel,
+        *,
+        axes: TaskAxes = TaskAxes.FULL,
+        control_period: float | None = None,
     ) -> CartesianImpedanceGains:
         """1000 N/m and 50 N·m/rad, critically damped at the home pose for the task ``axes``;
         posture spring at 5 rad/s for arms redundant for the task. On the Panda the tool then
         rings at ≈ 9–20 rad/s: soft enough to be pushed by hand, stiff enough to hold a tool
-        against gravity errors."""
-        return cls.critically_damped(model, axes=axes).for_dof(model.dof)
+        against gravity errors. With a ``control_period`` [s], capped where the arm is too
+        light for it (see :meth:`critically_damped`)."""
+        gains = cls.critically_damped(model, axes=axes, control_period=control_period)
+        return gains.for_dof(model.dof)
 
 
 class CartesianImpedanceController:
