@@ -4,8 +4,8 @@ default gains (and the safety layer's wall and hold) take from the arm's inertia
 A torque held over each control period (what the engine does) acts on the arm's modes. A
 spring ``K`` on a mode of inertia ``m`` rings at ``ω = √(K/m)``, and a critically damped
 mode sampled that way is stable up to ``ω·dt = 1``; a damper ``D`` alone is stable up to
-``dt·D/m = 2`` and decays without overshoot below 1. Defaults stay at half of either:
-:data:`FREQUENCY_MAX` and :data:`DAMPING_RATE_MAX`.
+``dt·D/m = 2`` and decays without overshoot below 1. Defaults stay at half of the gentler
+bound of each: :data:`FREQUENCY_MAX` and :data:`DAMPING_RATE_MAX`.
 
 The modes that matter are the light ones: joints that turn against each other (joint space,
 handled by :func:`~roboctl.controllers.gains.gain_inertia`) and a tool that turns about a
