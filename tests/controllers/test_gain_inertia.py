@@ -12,8 +12,6 @@ cases where the plain ``diag M`` loses that; the built-in arms keep ``diag M`` e
 from __future__ import annotations
 
 import dataclasses
-import importlib.metadata
-from pathlib import Path
 
 import numpy as np
 import pytest
@@ -33,13 +31,8 @@ from roboctl.runtime.safety_limits import SafetyLimits
 from roboctl.trajectories.setpoint import Setpoint
 from roboctl.types import Reference, RobotState, TorqueCommand
 
-ROBOTS = Path(
-    str(
-        importlib.metadata.distribution("example-robot-data").locate_file(
-            "cmeel.prefix/share/example-robot-data/robots"
-        )
-    )
-)
+from ..models.test_robot_corpus import ROBOTS
+
 #: Arms whose plain diagonal drives a coupled mode more than 16 times faster than one joint.
 LIGHT_MODES = {
     "xarm7": ROBOTS / "xarm_description/urdf/xarm7.urdf",

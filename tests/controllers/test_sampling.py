@@ -11,9 +11,7 @@ press itself on those arms.
 
 from __future__ import annotations
 
-import importlib.metadata
 import logging
-from pathlib import Path
 
 import numpy as np
 import pytest
@@ -26,13 +24,8 @@ from roboctl.models import robot_description
 from roboctl.models.description import RobotDescription
 from roboctl.models.robot_model import RobotModel
 
-ROBOTS = Path(
-    str(
-        importlib.metadata.distribution("example-robot-data").locate_file(
-            "cmeel.prefix/share/example-robot-data/robots"
-        )
-    )
-)
+from ..models.test_robot_corpus import ROBOTS
+
 FILES = {
     "ur3_file": ROBOTS / "ur_description/urdf/ur3_robot.urdf",
     "xarm7_file": ROBOTS / "xarm_description/urdf/xarm7.urdf",

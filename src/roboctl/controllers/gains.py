@@ -181,15 +181,17 @@ def gain_inertia(model: RobotModel, q: ArrayLike | None = None) -> FloatArray:
     """
     mass = model.mass_matrix(model.home if q is None else q)
     diagonal: FloatArray = np.diag(mass).copy()
-    if mode_speed_ups(mass, diagonal)[-1] <= MODE_SPEED_UP_MAX:
+    inverse_factor = _inverse_factor(mass)  # one factorisation for every trial below
+    if _fastest(inverse_factor, diagonal) <= MODE_SPEED_UP_MAX:
         return diagonal
-    effective = 1.0 / np.diag(np.linalg.inv(mass))  # 1 / (M⁻¹)ᵢᵢ
+    # 1 / (M⁻¹)ᵢᵢ, with M⁻¹ = L⁻ᵀ L⁻¹: the column sums of squares of L⁻¹.
+    effective = 1.0 / np.einsum("ij,ij->j", inverse_factor, inverse_factor)
     low = MODE_SPEED_UP_MAX / mass.shape[0]  # always within the bound (see above)
     high = float(np.max(diagonal / effective))  # the plain diagonal, beyond it
     for _ in range(60):  # to 1e-18 of the range: far below the inertias' own precision
         middle = 0.5 * (low + high)
         scale = np.minimum(diagonal, middle * effective)
-        if mode_speed_ups(mass, scale)[-1] <= MODE_SPEED_UP_MAX:
+        if _fastest(inverse_factor, scale) <= MODE_SPEED_UP_MAX:
             low = middle
         else:
             high = middle
@@ -201,7 +203,19 @@ def mode_speed_ups(mass: FloatArray, scale: FloatArray) -> FloatArray:
     """``λ(M⁻¹D)`` [-], ascending: how much faster (or slower) than one joint alone each mode of
     an arm with mass matrix ``M`` moves under gains scaled by the diagonal ``D = scale``
     (see :func:`gain_inertia`)."""
-    # λ(M⁻¹D) = λ(L⁻¹ D L⁻ᵀ) with M = L Lᵀ: a symmetric eigenproblem.
-    inverse_factor = np.linalg.inv(np.linalg.cholesky(mass))
+    return _speed_ups(_inverse_factor(mass), scale)
+
+
+def _inverse_factor(mass: FloatArray) -> FloatArray:
+    """``L⁻¹`` with ``M = L Lᵀ``: then ``λ(M⁻¹D) = λ(L⁻¹ D L⁻ᵀ)``, a symmetric eigenproblem."""
+    factor: FloatArray = np.linalg.inv(np.linalg.cholesky(mass))
+    return factor
+
+
+def _speed_ups(inverse_factor: FloatArray, scale: FloatArray) -> FloatArray:
     symmetric = (inverse_factor * scale) @ inverse_factor.T
     return np.asarray(np.linalg.eigvalsh(symmetric), dtype=float)
+
+
+def _fastest(inverse_factor: FloatArray, scale: FloatArray) -> float:
+    return float(_speed_ups(inverse_factor, scale)[-1])

@@ -16,10 +16,12 @@ tuned on the Panda, where these caps never bind, would shake such an arm apart a
 
 from __future__ import annotations
 
+from typing import NamedTuple
+
 import numpy as np
 
 from roboctl._validation import ArrayLike, positive_period
-from roboctl.controllers.gains import MODE_SPEED_UP_MAX, gain_inertia
+from roboctl.controllers.gains import MODE_SPEED_UP_MAX
 from roboctl.models.robot_model import RobotModel
 from roboctl.types import FloatArray
 
@@ -31,26 +33,31 @@ FREQUENCY_MAX = 0.5
 DAMPING_RATE_MAX = 0.5
 
 
-def joint_stiffness_max(
-    model: RobotModel, control_period: float, q: ArrayLike | None = None
-) -> FloatArray:
-    """Per-joint stiffness [N·m/rad] whose fastest mode at ``q`` (default: home) rings at
-    :data:`FREQUENCY_MAX` ``/ dt``: ``gain_inertia · (FREQUENCY_MAX / (√16 · dt))²``, with the
-    arm's coupled modes at most 16 times faster than a joint alone (in ``λ``, 4 in ``ω``)."""
+class JointCaps(NamedTuple):
+    """Per-joint gains a loop sampled every ``dt`` can hold (see :func:`joint_caps`).
+
+    Attributes:
+        stiffness: Joint stiffness [N·m/rad] whose fastest mode rings at
+            :data:`FREQUENCY_MAX` ``/ dt``, (n,).
+        damping: Joint damping [N·m·s/rad] whose fastest mode has ``dt·λ(M⁻¹D) =``
+            :data:`DAMPING_RATE_MAX`, (n,).
+    """
+
+    stiffness: FloatArray
+    damping: FloatArray
+
+
+def joint_caps(inertia: FloatArray, control_period: float) -> JointCaps:
+    """The caps for the gain inertia ``inertia`` [kg·m²]
+    (:func:`~roboctl.controllers.gains.gain_inertia`, whose coupled modes are at most 16 times
+    faster than a joint alone: 4 in ``ω``):
+    ``inertia · (FREQUENCY_MAX / (4 dt))²`` and ``inertia · DAMPING_RATE_MAX / (16 dt)``."""
     dt = positive_period(control_period)
     frequency = FREQUENCY_MAX / (np.sqrt(MODE_SPEED_UP_MAX) * dt)
-    stiffness: FloatArray = gain_inertia(model, q) * frequency**2
-    return stiffness
-
-
-def joint_damping_max(
-    model: RobotModel, control_period: float, q: ArrayLike | None = None
-) -> FloatArray:
-    """Per-joint damping [N·m·s/rad] whose fastest mode at ``q`` (default: home) has
-    ``dt·λ(M⁻¹D) =`` :data:`DAMPING_RATE_MAX`: ``gain_inertia · DAMPING_RATE_MAX / (16 dt)``."""
-    dt = positive_period(control_period)
-    damping: FloatArray = gain_inertia(model, q) * (DAMPING_RATE_MAX / (MODE_SPEED_UP_MAX * dt))
-    return damping
+    return JointCaps(
+        stiffness=inertia * frequency**2,
+        damping=inertia * (DAMPING_RATE_MAX / (MODE_SPEED_UP_MAX * dt)),
+    )
 
 
 def task_inverse_inertias(
@@ -72,30 +79,37 @@ def task_inverse_inertias(
     return linear, angular
 
 
-def task_stiffness_max(
-    model: RobotModel, control_period: float, q: ArrayLike | None = None
-) -> tuple[float, float]:
-    """Translational [N/m] and rotational [N·m/rad] tool stiffness whose block alone rings
-    at :data:`FREQUENCY_MAX` ``/ dt`` at ``q`` (default: home); the whole task then at most
-    √2 times faster (see :func:`task_inverse_inertias`), ``ω·dt ≤ 0.71``, inside the limit
-    of 1."""
-    dt = positive_period(control_period)
-    linear, angular = task_inverse_inertias(model, q)
-    budget = (FREQUENCY_MAX / dt) ** 2
-    return _cap(budget, linear), _cap(budget, angular)
+class TaskCaps(NamedTuple):
+    """Tool gains a loop sampled every ``dt`` can hold (see :func:`task_caps`).
+
+    Attributes:
+        stiffness_linear: Translational stiffness [N/m].
+        stiffness_angular: Rotational stiffness [N·m/rad].
+        damping_linear: Translational damping [N·s/m].
+        damping_angular: Rotational damping [N·m·s/rad].
+    """
+
+    stiffness_linear: float
+    stiffness_angular: float
+    damping_linear: float
+    damping_angular: float
 
 
-def task_damping_max(
-    model: RobotModel, control_period: float, q: ArrayLike | None = None
-) -> tuple[float, float]:
-    """Translational [N·s/m] and rotational [N·m·s/rad] tool damping whose block alone has
-    ``dt·λ =`` :data:`DAMPING_RATE_MAX` at ``q`` (default: home); the whole task then at most
-    twice that (see :func:`task_inverse_inertias`), ``dt·λ ≤ 1``: no overshoot, half the
-    limit of 2."""
+def task_caps(model: RobotModel, control_period: float, q: ArrayLike | None = None) -> TaskCaps:
+    """Tool stiffness [N/m, N·m/rad] and damping [N·s/m, N·m·s/rad] whose block alone (linear,
+    angular: see :func:`task_inverse_inertias`) rings at :data:`FREQUENCY_MAX` ``/ dt``, or has
+    ``dt·λ =`` :data:`DAMPING_RATE_MAX`, at ``q`` (default: home). The whole task is then at
+    most √2 times faster, ``ω·dt ≤ 0.71`` (inside the limit of 1), and at most twice as
+    damped, ``dt·λ ≤ 1`` (no overshoot, half the limit of 2)."""
     dt = positive_period(control_period)
     linear, angular = task_inverse_inertias(model, q)
-    budget = DAMPING_RATE_MAX / dt
-    return _cap(budget, linear), _cap(budget, angular)
+    stiffness, damping = (FREQUENCY_MAX / dt) ** 2, DAMPING_RATE_MAX / dt
+    return TaskCaps(
+        stiffness_linear=_cap(stiffness, linear),
+        stiffness_angular=_cap(stiffness, angular),
+        damping_linear=_cap(damping, linear),
+        damping_angular=_cap(damping, angular),
+    )
 
 
 def _cap(budget: float, inverse_inertia: float) -> float:

@@ -8,7 +8,8 @@ from dataclasses import dataclass
 import numpy as np
 
 from roboctl._validation import ArrayLike, positive_period
-from roboctl.controllers.sampling import joint_damping_max, joint_stiffness_max
+from roboctl.controllers.gains import gain_inertia
+from roboctl.controllers.sampling import joint_caps
 from roboctl.errors import DimensionMismatch
 from roboctl.models.robot_model import RobotModel
 from roboctl.plants.force_sensor import RATED_FORCE, RATED_MOMENT, ForceTorqueSensor
@@ -151,8 +152,7 @@ class SafetyLimits:
         the hard limit (``torque_max / margin``; 100 N·m where the torque is unlimited); the
         hold damping is ``0.2 · torque_max / velocity_max`` (1 N·m·s/rad where either is
         unpublished). Both are capped by what the loop sampled at ``control_period`` can hold
-        on this arm (:func:`~roboctl.controllers.sampling.joint_stiffness_max`,
-        :func:`~roboctl.controllers.sampling.joint_damping_max`): on a light wrist the
+        on this arm (:func:`~roboctl.controllers.sampling.joint_caps`): on a light wrist the
         torque-based values would shake the arm apart. The tool wrench bounds are the
         force sensor's rated range: an F/T reading beyond it is an overload (a collision, a
         spike), never a contact to regulate.
@@ -201,8 +201,9 @@ class SafetyLimits:
         with np.errstate(invalid="ignore"):  # inf / inf where neither is published
             ratio = limits.torque_max / limits.velocity_max
         damping = np.where(np.isfinite(ratio), _DAMPING_FRACTION * ratio, _FALLBACK_DAMPING)
-        stiffness = np.minimum(stiffness, joint_stiffness_max(model, period))
-        damping = np.minimum(damping, joint_damping_max(model, period))
+        caps = joint_caps(gain_inertia(model), period)
+        stiffness = np.minimum(stiffness, caps.stiffness)
+        damping = np.minimum(damping, caps.damping)
         rated_force = RATED_FORCE if force_sensor is None else force_sensor.rated_force
         rated_moment = RATED_MOMENT if force_sensor is None else force_sensor.rated_moment
         return cls(

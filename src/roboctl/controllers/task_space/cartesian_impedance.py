@@ -18,11 +18,7 @@ from roboctl.controllers.gains import (
     gain_inertia,
 )
 from roboctl.controllers.references import task_reference
-from roboctl.controllers.sampling import (
-    joint_damping_max,
-    joint_stiffness_max,
-    task_stiffness_max,
-)
+from roboctl.controllers.sampling import joint_caps, task_caps
 from roboctl.controllers.task_space._gains import critical_damping, task_matrix
 from roboctl.controllers.task_space._kernels import cartesian_impedance_torque, workspace
 from roboctl.controllers.task_space.task_axes import TaskAxes, check_task_axes, task_block
@@ -107,10 +103,10 @@ class CartesianImpedanceGains:
         otherwise.
 
         With a ``control_period``, each stiffness is at most what a loop sampled at that
-        period can hold on this arm (:func:`~roboctl.controllers.sampling.task_stiffness_max`,
-        and for the posture :func:`~roboctl.controllers.sampling.joint_stiffness_max` and
-        ``joint_damping_max``): a tool that turns about a light wrist axis gets a softer
-        rotational spring than asked for, and the damping follows it.
+        period can hold on this arm (:func:`~roboctl.controllers.sampling.task_caps`, and for
+        the posture :func:`~roboctl.controllers.sampling.joint_caps`): a tool that turns about
+        a light wrist axis gets a softer rotational spring than asked for, and the damping
+        follows it.
 
         For a position-only task (``axes=TaskAxes.POSITION``) the linear block of ``D`` is
         matched to the 3×3 position-task inertia (the one the law then sees) and the
@@ -134,8 +130,8 @@ class CartesianImpedanceGains:
         axes = check_task_axes(axes)
         configuration = model.home if q is None else model.check_q(q)
         if control_period is not None:
-            k_t_max, k_r_max = task_stiffness_max(model, control_period, configuration)
-            k_t, k_r = min(k_t, k_t_max), min(k_r, k_r_max)
+            caps = task_caps(model, control_period, configuration)
+            k_t, k_r = min(k_t, caps.stiffness_linear), min(k_r, caps.stiffness_angular)
         terms = model.at(configuration)
         stiffness = np.diag([k_t] * 3 + [k_r] * 3)
         damping = critical_damping(stiffness, terms.operational_space().Lambda, zeta)
@@ -150,12 +146,9 @@ class CartesianImpedanceGains:
         inertia = gain_inertia(model, configuration)
         posture_stiffness, posture_damping = omega_n**2 * inertia, 2.0 * omega_n * inertia
         if control_period is not None:
-            posture_stiffness = np.minimum(
-                posture_stiffness, joint_stiffness_max(model, control_period, configuration)
-            )
-            posture_damping = np.minimum(
-                posture_damping, joint_damping_max(model, control_period, configuration)
-            )
+            posture = joint_caps(inertia, control_period)
+            posture_stiffness = np.minimum(posture_stiffness, posture.stiffness)
+            posture_damping = np.minimum(posture_damping, posture.damping)
         return cls(
             stiffness=stiffness,
             damping=damping,

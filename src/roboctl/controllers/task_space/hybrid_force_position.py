@@ -10,14 +10,9 @@ import numpy as np
 import pinocchio as pin
 
 from roboctl.controllers.controller import Capability
-from roboctl.controllers.gains import _positive_number
+from roboctl.controllers.gains import _positive_number, gain_inertia
 from roboctl.controllers.references import task_reference
-from roboctl.controllers.sampling import (
-    joint_damping_max,
-    joint_stiffness_max,
-    task_damping_max,
-    task_stiffness_max,
-)
+from roboctl.controllers.sampling import joint_caps, task_caps
 from roboctl.controllers.task_space._kernels import (
     HYBRID_GAINS,
     HYBRID_INTEGRAL,
@@ -97,30 +92,28 @@ class HybridGains:
     ) -> HybridGains:
         """The gains above, tuned on the Panda at 1 kHz (tool mass ≈ 2–3 kg), each capped at
         what a loop sampled at ``control_period`` [s] can hold on ``model`` at home
-        (:mod:`roboctl.controllers.sampling`): the stiffnesses by ``task_stiffness_max``, the
-        dampings, the force direction's included, by ``task_damping_max``, the posture's by the
-        lightest joint. On the Panda nothing binds; on an arm whose tool turns about a light
+        (:mod:`roboctl.controllers.sampling`): the tool's stiffnesses and dampings, the force
+        direction's included, by ``task_caps``, the posture's by the lightest joint's
+        ``joint_caps``. On the Panda nothing binds; on an arm whose tool turns about a light
         wrist axis (the UR5's file: 0.13 g·m²) the rotational gains drop a hundredfold, and on
         a light arm the force damping too, which makes the free-space approach faster."""
         check_task_axes(axes)
-        stiffness_linear, stiffness_angular = task_stiffness_max(model, control_period)
-        damping_linear, damping_angular = task_damping_max(model, control_period)
-        posture_stiffness = float(np.min(joint_stiffness_max(model, control_period)))
-        posture_damping = float(np.min(joint_damping_max(model, control_period)))
+        task = task_caps(model, control_period)
+        posture = joint_caps(gain_inertia(model), control_period)
         tuned = cls()
         return dataclasses.replace(
             tuned,
-            translational_stiffness=min(tuned.translational_stiffness, stiffness_linear),
-            translational_damping=min(tuned.translational_damping, damping_linear),
-            force_damping=min(tuned.force_damping, damping_linear),
-            rotational_stiffness=min(tuned.rotational_stiffness, stiffness_angular)
+            translational_stiffness=min(tuned.translational_stiffness, task.stiffness_linear),
+            translational_damping=min(tuned.translational_damping, task.damping_linear),
+            force_damping=min(tuned.force_damping, task.damping_linear),
+            rotational_stiffness=min(tuned.rotational_stiffness, task.stiffness_angular)
             if axes.has_orientation
             else tuned.rotational_stiffness,
-            rotational_damping=min(tuned.rotational_damping, damping_angular)
+            rotational_damping=min(tuned.rotational_damping, task.damping_angular)
             if axes.has_orientation
             else tuned.rotational_damping,
-            null_space_stiffness=min(tuned.null_space_stiffness, posture_stiffness),
-            null_space_damping=min(tuned.null_space_damping, posture_damping),
+            null_space_stiffness=min(tuned.null_space_stiffness, float(posture.stiffness.min())),
+            null_space_damping=min(tuned.null_space_damping, float(posture.damping.min())),
         )
 
 
